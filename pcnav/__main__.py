@@ -1,0 +1,5 @@
+import sys
+
+from pcnav.cli import main
+
+sys.exit(main())

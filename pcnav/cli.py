@@ -1,0 +1,39 @@
+"""The ``pcnav`` command line: ``pcnav run``, ``pcnav world ...``, ``pcnav animate``.
+
+Bad input (a ``PcnavError``) prints one line, ``pcnav: error: ...``, and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from pcnav.errors import PcnavError
+
+COMMANDS = ("pcnav.commands.world",)
+"""Modules that each add one sub-command through ``register(subparsers)``."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pcnav", description=__doc__.splitlines()[0])
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for name in COMMANDS:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except PcnavError as err:
+        print(f"pcnav: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pcnav: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Sub-commands of ``pcnav``: each module defines ``register(subparsers)``."""

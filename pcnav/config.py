@@ -1,0 +1,276 @@
+"""Typed configuration: every default of MODEL.md lives here, and only here.
+
+A config file is TOML with one table per section below (``[learning]``,
+``[replay]``, ...). Every key is optional; unknown keys, wrong types and values
+out of range are errors that name the file and the key. Units: metres, radians,
+actions, replay events.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from pcnav.errors import ConfigError
+
+
+def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
+    """A config field with its documentation and (optional) inclusive bounds."""
+    meta = {"doc": doc, "min": min, "max": max}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The paper's arena and maze recipe (MODEL.md section 1), used by the generator."""
+
+    arena: tuple[float, float, float, float] = param(
+        (-1.1, 1.1, -1.5, 1.5), "arena bounds xmin, xmax, ymin, ymax (m)")
+    starts: tuple[tuple[float, float], ...] = param(
+        ((1.0, -1.4), (-1.0, -1.4), (-1.0, 0.1), (1.0, 0.1)), "start positions 1-4 (m)")
+    goal: tuple[float, float] = param((0.5, 1.0), "goal position (m)")
+    goal_radius: float = param(0.10, "goal reached within this distance (m)", min=0.0)
+    wall_length: float = param(0.25, "length of each generated interior wall (m)", min=0.0)
+    wall_gap: float = param(0.10, "minimum distance between generated walls (m)", min=0.0)
+    wall_thickness: float = param(0.01, "thickness of the wall boxes in PyBullet (m)", min=0.0)
+
+
+@dataclass(frozen=True)
+class PlaceCellConfig:
+    """Place-cell layout and activation (MODEL.md section 2)."""
+
+    layout: str = param("uniform", "'uniform' (grid below) or a CSV file of x,y,r")
+    columns: int = param(20, "uniform grid: cells along x", min=1)
+    rows: int = param(28, "uniform grid: cells along y", min=1)
+    radius: float = param(0.16, "uniform grid: field radius of every cell (m)", min=0.0)
+    alpha: float = param(0.001, "unnormalised activation at the field border", min=0.0, max=1.0)
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """Actor-critic and online learning (MODEL.md sections 3-4)."""
+
+    gamma: float = param(0.95, "discount factor", min=0.0, max=1.0)
+    alpha_v: float = param(0.4, "critic learning rate", min=0.0)
+    alpha_q: float = param(0.4, "actor learning rate", min=0.0)
+    actor_rule: Literal["td", "policy-gradient"] = param(
+        "td", "'td': Q_ia += alpha_Q delta P_i; 'policy-gradient': the authors' (e_a - pi)")
+    momentum: bool = param(True, "bias the policy toward repeating the previous action")
+    momentum_same: float = param(0.83, "momentum weight of the previous heading", min=0.0)
+    momentum_adjacent: float = param(0.06, "momentum weight of each heading at +-45 deg", min=0.0)
+    momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """Offline learning between episodes (MODEL.md sections 4-5)."""
+
+    strategy: Literal["path-matrix"] = param("path-matrix", "how replay events are produced")
+    threshold: float = param(1e-4, "T: only connections c_ij > T are replayed")
+    max_sequence_events: int = param(1000, "a replay sequence ends after this many events", min=1)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The robot, its motion and its action-validity rule (MODEL.md section 8)."""
+
+    motion: Literal["kinematic", "dynamic"] = param(
+        "kinematic", "'kinematic': exact 0.08 m moves; 'dynamic': wheels and odometry")
+    shape: Literal["point", "body"] = param(
+        "point", "'point': the paper's point robot; 'body': pcnav's differential-drive body")
+    step: float = param(0.08, "distance of one action (m)", min=0.0)
+    body_radius: float = param(0.05, "radius of the robot body's footprint (m)", min=0.0)
+    margin: float = param(0.02, "free distance kept beyond the step and the footprint (m)",
+                          min=0.0)
+    footprint_rays: int = param(5, "'body': parallel rays per heading across the footprint",
+                                min=2)
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """Trials, episodes and budgets (MODEL.md section 6)."""
+
+    worlds: list[str] = param(
+        ["worlds/M000.toml", "worlds/M104.toml", "worlds/M204.toml"],
+        "world files (pcnav TOML or the authors' XML), relative to the config file")
+    budgets: list[int] = param([0, 16_000_000], "replay events between two episodes")
+    trials: int = param(50, "trials per world and budget", min=1)
+    max_actions: int = param(4000, "an episode is capped after this many actions", min=1)
+    seed: int = param(0, "experiment seed; each trial's seed derives from it", min=0)
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole experiment."""
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    place_cells: PlaceCellConfig = field(default_factory=PlaceCellConfig)
+    learning: LearningConfig = field(default_factory=LearningConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain, JSON-ready nested dict (tuples become lists)."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def replace(self, section: str, **values: Any) -> Config:
+        """A copy with some keys of one section changed (checked like a file)."""
+        data = self.to_dict()
+        data[section].update(values)
+        return from_dict(data, "<replace>")
+
+
+def _coerce(value: Any, hint: Any, where: str) -> Any:
+    """Check ``value`` against the type ``hint``; return it in canonical form."""
+    origin = typing.get_origin(hint)
+    if origin is Literal:
+        choices = typing.get_args(hint)
+        if value not in choices:
+            raise ConfigError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
+                              f"not {value!r}")
+        return value
+    if origin in (tuple, list):
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where}: must be a list, not {type(value).__name__}")
+        args = typing.get_args(hint)
+        if origin is list:
+            items = [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
+            return items
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{where}: must have {len(args)} items, not {len(value)}")
+        return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: must be true or false, not {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)  # lets budgets be written 16e6
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: must be an integer, not {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where}: must be a number, not {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: must be finite, not {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: must be a string, not {value!r}")
+        return value
+    raise TypeError(f"unsupported config type {hint!r} at {where}")  # a bug, not bad input
+
+
+def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> None:
+    lo, hi = meta.get("min"), meta.get("max")
+    for v in value if isinstance(value, list | tuple) else (value,):
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            if lo is not None and v < lo:
+                raise ConfigError(f"{where}: must be >= {lo}, not {v!r}")
+            if hi is not None and v > hi:
+                raise ConfigError(f"{where}: must be <= {hi}, not {v!r}")
+
+
+def _section_from_dict(cls: type, data: Any, where: str) -> Any:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: must be a table, not {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
+    values = {}
+    for name, value in data.items():
+        key = f"{where}.{name}"
+        values[name] = _coerce(value, hints[name], key)
+        _check_bounds(values[name], fields[name].metadata, key)
+    return cls(**values)
+
+
+def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
+    """Build a Config from nested dicts; errors are prefixed by ``source``."""
+    sections = {f.name: f for f in dataclasses.fields(Config)}
+    unknown = sorted(set(data) - set(sections))
+    if unknown:
+        raise ConfigError(f"{source}: unknown section [{unknown[0]}] "
+                          f"(known: {', '.join(sections)})")
+    hints = typing.get_type_hints(Config)
+    built = {}
+    for name, value in data.items():
+        try:
+            built[name] = _section_from_dict(hints[name], value, name)
+        except ConfigError as err:
+            raise ConfigError(f"{source}: {err}") from None
+    return Config(**built)
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``section.key=value`` (value as a TOML literal, else a bare string)."""
+    key, sep, raw = text.partition("=")
+    section, dot, name = key.strip().partition(".")
+    if not sep or not dot or not section or not name:
+        raise ConfigError(f"--set {text!r}: expected section.key=value")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return section, name, value
+
+
+def load_config(path: str | Path | None, overrides: typing.Iterable[str] = ()) -> Config:
+    """Read a TOML experiment config (None: all defaults) and apply ``--set`` overrides.
+
+    Relative world paths in ``[protocol].worlds`` are resolved against the config
+    file's folder, so a config runs the same from any working directory.
+    """
+    data: dict[str, Any] = {}
+    source = "<defaults>"
+    if path is not None:
+        path = Path(path)
+        source = str(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such file") from None
+        except (OSError, UnicodeDecodeError) as err:
+            raise ConfigError(f"{path}: cannot read ({err})") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{path}: not valid TOML ({err})") from None
+        worlds = data.get("protocol", {}).get("worlds") if isinstance(
+            data.get("protocol"), dict) else None
+        if isinstance(worlds, list):
+            data["protocol"]["worlds"] = [
+                str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
+                else w for w in worlds]
+    for text in overrides:
+        section, name, value = parse_override(text)
+        if not isinstance(data.setdefault(section, {}), dict):
+            raise ConfigError(f"--set {text!r}: [{section}] is not a table")
+        data[section][name] = value
+    return from_dict(data, source)
+
+
+def describe() -> str:
+    """Every section and key with its default and documentation, as TOML comments."""
+    lines = []
+    for section in dataclasses.fields(Config):
+        cls = typing.get_type_hints(Config)[section.name]
+        lines.append(f"[{section.name}]  # {cls.__doc__.strip()}")
+        for f in dataclasses.fields(cls):
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            lines.append(f"# {f.name} = {json.dumps(default)}  -- {f.metadata['doc']}")
+        lines.append("")
+    return "\n".join(lines)
+

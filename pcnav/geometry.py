@@ -1,0 +1,144 @@
+"""Plane geometry shared by the learning core and the simulator (pure numpy).
+
+Walls are segments, arrays of shape (K, 4) holding x1, y1, x2, y2 in metres.
+In the simulator each wall is a box of thickness ``t`` centred on its segment; the
+pure-geometry ray casts below see the same rectangle, so that the ray-cast action
+mask, the planner and the tests all apply one rule.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pcnav.config import RobotConfig
+
+HEADINGS = np.arange(8) * (np.pi / 4)
+"""(8,) headings of the allocentric actions j = 0..7, radians (0 = +x, counter-clockwise)."""
+
+MASK_TOLERANCE = 1e-9
+"""Free distances within this of the limit count as blocked (1.1 - 1.0 != 0.1 in floats)."""
+
+
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+def crosses_any_wall(a: np.ndarray, b: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """Whether each segment a[m] -> b[m] properly crosses at least one wall.
+
+    a, b: (M, 2) endpoints; walls: (K, 4). A proper crossing is one where each
+    segment has the other's endpoints strictly on opposite sides; touching an end
+    point or running along a wall does not count. Returns (M,) bool.
+    """
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    walls = np.asarray(walls, dtype=float).reshape(-1, 4)
+    if len(walls) == 0 or len(a) == 0:
+        return np.zeros(len(a), dtype=bool)
+    px, py = a[:, None, 0], a[:, None, 1]
+    rx, ry = b[:, None, 0] - px, b[:, None, 1] - py
+    qx, qy = walls[None, :, 0], walls[None, :, 1]
+    sx, sy = walls[None, :, 2] - qx, walls[None, :, 3] - qy
+    # Orientation of each wall end w.r.t. segment ab, and of each segment end w.r.t. the wall.
+    d1 = _cross(rx, ry, qx - px, qy - py)
+    d2 = _cross(rx, ry, qx + sx - px, qy + sy - py)
+    d3 = _cross(sx, sy, px - qx, py - qy)
+    d4 = _cross(sx, sy, px + rx - qx, py + ry - qy)
+    eps = 1e-12
+    proper = (d1 * d2 < -eps) & (d3 * d4 < -eps)
+    return proper.any(axis=1)
+
+
+def wall_edges(walls: np.ndarray, thickness: float) -> np.ndarray:
+    """The four edges of each wall's box footprint, shape (4K, 4).
+
+    Each wall is a rectangle as long as its segment and ``thickness`` wide,
+    centred on the segment. With thickness 0 the edges collapse onto the segment.
+    """
+    walls = np.asarray(walls, dtype=float).reshape(-1, 4)
+    p, q = walls[:, :2], walls[:, 2:]
+    d = q - p
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.where(length > 0, length, 1.0)
+    h = 0.5 * thickness * n
+    c = [p + h, q + h, q - h, p - h]  # corners, in order round the rectangle
+    edges = [np.hstack([c[i], c[(i + 1) % 4]]) for i in range(4)]
+    return np.vstack(edges)
+
+
+def ray_distances(origins: np.ndarray, directions: np.ndarray, edges: np.ndarray,
+                  max_range: float) -> np.ndarray:
+    """Distance along each ray to the first edge it meets, capped at ``max_range``.
+
+    origins, directions: (R, 2), directions of unit length; edges: (E, 4) segments
+    (for instance from :func:`wall_edges`). Returns (R,) metres.
+    """
+    o = np.asarray(origins, dtype=float).reshape(-1, 2)
+    d = np.asarray(directions, dtype=float).reshape(-1, 2)
+    edges = np.asarray(edges, dtype=float).reshape(-1, 4)
+    out = np.full(len(o), float(max_range))
+    if len(edges) == 0:
+        return out
+    qx, qy = edges[None, :, 0], edges[None, :, 1]
+    sx, sy = edges[None, :, 2] - qx, edges[None, :, 3] - qy
+    dx, dy = d[:, None, 0], d[:, None, 1]
+    wx, wy = qx - o[:, None, 0], qy - o[:, None, 1]
+    denom = _cross(dx, dy, sx, sy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = _cross(wx, wy, sx, sy) / denom  # distance along the ray
+        u = _cross(wx, wy, dx, dy) / denom  # position along the edge, 0..1
+    hit = (np.abs(denom) > 1e-15) & (s >= 0.0) & (u >= -1e-12) & (u <= 1.0 + 1e-12)
+    s = np.where(hit, s, np.inf).min(axis=1)
+    return np.minimum(out, s)
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """What the action mask checks for one robot.
+
+    radius: half-width of the swept corridor covered by rays (m); 0 for a point.
+    clearance: free distance required beyond the step along each ray (m).
+    rays: number of parallel rays per heading, evenly spread over [-radius, radius].
+    """
+
+    radius: float
+    clearance: float
+    rays: int = 5
+
+    @classmethod
+    def of(cls, robot: RobotConfig) -> Footprint:
+        """The point robot (clearance = margin) or the body (clearance = radius + margin)."""
+        if robot.shape == "point":
+            return cls(radius=0.0, clearance=robot.margin, rays=1)
+        return cls(radius=robot.body_radius, clearance=robot.body_radius + robot.margin,
+                   rays=robot.footprint_rays)
+
+    def offsets(self) -> np.ndarray:
+        """(R,) lateral offsets of the rays from the robot's centre line (m)."""
+        if self.radius == 0.0:
+            return np.zeros(1)
+        return np.linspace(-self.radius, self.radius, self.rays)
+
+    def rays_at(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Origins and unit directions (8R, 2) of the rays at position ``xy``, heading-major."""
+        off = self.offsets()
+        u = np.stack([np.cos(HEADINGS), np.sin(HEADINGS)], axis=1)  # (8, 2)
+        n = np.stack([-u[:, 1], u[:, 0]], axis=1)
+        origins = np.asarray(xy, dtype=float)[None, None, :] + off[None, :, None] * n[:, None, :]
+        directions = np.broadcast_to(u[:, None, :], origins.shape)
+        return origins.reshape(-1, 2), directions.reshape(-1, 2).copy()
+
+
+def free_distances(xy: np.ndarray, edges: np.ndarray, footprint: Footprint,
+                   max_range: float) -> np.ndarray:
+    """(8,) free distance along each heading: the shortest of its footprint rays (m)."""
+    origins, directions = footprint.rays_at(xy)
+    dist = ray_distances(origins, directions, edges, max_range)
+    return dist.reshape(8, -1).min(axis=1)
+
+
+def action_mask(free: np.ndarray, step: float, clearance: float) -> np.ndarray:
+    """(8,) bool: action j is free iff free[j] exceeds step + clearance (tolerance 1e-9)."""
+    return np.asarray(free) > step + clearance + MASK_TOLERANCE
