@@ -101,7 +101,7 @@ class ProtocolConfig:
     worlds: list[str] = param(
         ["worlds/M000.toml", "worlds/M104.toml", "worlds/M204.toml"],
         "world files (pcnav TOML or the authors' XML), relative to the config file")
-    budgets: list[int] = param([0, 16_000_000], "replay events between two episodes")
+    budgets: list[int] = param([0, 16_000_000], "replay events between two episodes", min=0)
     trials: int = param(50, "trials per world and budget", min=1)
     max_actions: int = param(4000, "an episode is capped after this many actions", min=1)
     seed: int = param(0, "experiment seed; each trial's seed derives from it", min=0)
@@ -149,7 +149,8 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
             return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(f"{where}: must have {len(args)} items, not {len(value)}")
-        return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+        pairs = enumerate(zip(value, args, strict=True))
+        return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in pairs)
     if hint is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{where}: must be true or false, not {value!r}")

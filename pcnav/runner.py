@@ -1,0 +1,205 @@
+"""Episodes and trials: where the learning core meets the simulator (MODEL.md section 6).
+
+An online episode reads the pose, the action mask, asks the learner for an action,
+executes it and learns online (TD and path matrix) until the goal or the cap. A
+trial is four episodes from starts 1-4 in order, with a replay phase of budget B
+after episodes 1, 2 and 3, and a fresh learner. Each trial's random stream derives
+from (experiment seed, world name, budget, trial index) only, so any trial can be
+rerun alone, in any process, and gives the same result.
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pcnav.config import Config
+from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.place_cells import PlaceCells
+from pcnav.core.replay import replay
+from pcnav.geometry import Footprint
+from pcnav.sim.planner import min_actions
+from pcnav.sim.simulator import Simulator
+from pcnav.sim.world import World, load_world
+
+
+@dataclass
+class EpisodeRecord:
+    """One online episode. Trajectories are (actions + 1, 2) arrays in metres."""
+
+    world: str
+    budget: int
+    trial: int
+    episode: int
+    start: int
+    actions: int
+    optimal_actions: int
+    extra_step_ratio: float
+    reached_goal: bool
+    capped: bool
+    contacts: int
+    seconds: float
+    true_xy: np.ndarray = field(repr=False)
+    odometry_xy: np.ndarray = field(repr=False)
+
+    def row(self) -> dict:
+        """The scalar columns, for tables and CSV."""
+        return {k: v for k, v in asdict(self).items() if k not in ("true_xy", "odometry_xy")}
+
+
+@dataclass
+class TrialResult:
+    """A whole trial: its episodes, its replay phases and a snapshot after episode 1.
+
+    The snapshot (taken after episode 1 and the replay phase that follows it) holds
+    the value map ``value`` (N,), the greedy action per cell ``greedy`` (N,), and the
+    path matrix's strongest outgoing connection per cell ``strongest`` (N,) (-1: none)
+    with its strength ``strength`` (N,).
+    """
+
+    world: str
+    budget: int
+    trial: int
+    seed: int
+    episodes: list[EpisodeRecord]
+    replays: list[dict]
+    online_seconds: float
+    replay_seconds: float
+    snapshot: dict[str, np.ndarray] = field(repr=False)
+
+
+def trial_seed(experiment_seed: int, world_name: str, budget: int,
+               trial: int) -> np.random.SeedSequence:
+    """The seed sequence of one trial, from the experiment seed and the trial's identity."""
+    return np.random.SeedSequence([experiment_seed, zlib.crc32(world_name.encode()), budget, trial])
+
+
+def extra_step_ratio(actions: int, optimal_actions: int) -> float:
+    """A / M - 1: 0 for an optimal episode."""
+    return actions / optimal_actions - 1.0
+
+
+class Session:
+    """Everything a worker process needs to run trials of one config.
+
+    Worlds, place cells, optimal actions and simulators are built once and reused
+    across trials (one PyBullet client per world); nothing random is kept here.
+    """
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.footprint = Footprint.of(cfg.robot)
+        self._worlds: dict[str, World] = {}
+        self._cells: dict[str, PlaceCells] = {}
+        self._optimal: dict[str, list[int]] = {}
+        self._simulators: dict[str, Simulator] = {}
+
+    def world(self, path: str) -> World:
+        if path not in self._worlds:
+            self._worlds[path] = load_world(path, defaults=self.cfg.world,
+                                            footprint=self.footprint, step=self.cfg.robot.step)
+        return self._worlds[path]
+
+    def cells(self, path: str) -> PlaceCells:
+        if path not in self._cells:
+            world = self.world(path)
+            layout = self.cfg.place_cells
+            if layout.layout == "uniform" and world.place_cells:
+                layout = self.cfg.replace("place_cells", layout=world.place_cells).place_cells
+            self._cells[path] = PlaceCells.from_config(layout, world.arena,
+                                                       base_dir=Path(path).parent)
+        return self._cells[path]
+
+    def optimal_actions(self, path: str) -> list[int]:
+        """Minimum actions M from each start (the planner, same rule as the mask)."""
+        if path not in self._optimal:
+            world = self.world(path)
+            self._optimal[path] = [min_actions(world, xy, self.footprint, self.cfg.robot.step)
+                                   for xy in world.starts]
+        return self._optimal[path]
+
+    def simulator(self, path: str) -> Simulator:
+        if path not in self._simulators:
+            self._simulators[path] = Simulator(self.world(path), self.cfg.robot)
+        return self._simulators[path]
+
+    def close(self) -> None:
+        for sim in self._simulators.values():
+            sim.close()
+        self._simulators.clear()
+
+    def run_trial(self, world_path: str, budget: int, trial: int) -> TrialResult:
+        """Run one trial of ``budget`` replay events on the world at ``world_path``."""
+        world = self.world(world_path)
+        cells = self.cells(world_path)
+        optimal = self.optimal_actions(world_path)
+        sim = self.simulator(world_path)
+        seed_seq = trial_seed(self.cfg.protocol.seed, world.name, budget, trial)
+        rng = np.random.default_rng(seed_seq)
+        learner = ActorCritic(len(cells.centres), self.cfg.learning)
+        path_matrix = PathMatrix(cells, world.segments(), max_step=self.cfg.robot.step * 1.5)
+
+        episodes, replays, snapshot = [], [], {}
+        online_seconds = replay_seconds = 0.0
+        for k, start_xy in enumerate(world.starts):
+            t0 = time.perf_counter()
+            record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
+                                 self.cfg.protocol.max_actions, rng)
+            seconds = time.perf_counter() - t0
+            online_seconds += seconds
+            episodes.append(EpisodeRecord(
+                world=world.name, budget=budget, trial=trial, episode=k + 1, start=k + 1,
+                optimal_actions=optimal[k],
+                extra_step_ratio=extra_step_ratio(record["actions"], optimal[k]),
+                seconds=seconds, **record))
+            if k < len(world.starts) - 1:
+                stats = replay(path_matrix, cells, learner, world.goal, budget, self.cfg.replay,
+                               seed=int(rng.integers(2**63)))
+                replay_seconds += stats.seconds
+                replays.append(asdict(stats))
+            if k == 0:
+                strongest, strength = path_matrix.strongest_connections()
+                snapshot = {"value": learner.V.copy(), "greedy": learner.greedy_actions(),
+                            "strongest": strongest, "strength": strength}
+        return TrialResult(world=world.name, budget=budget, trial=trial,
+                           seed=int(seed_seq.generate_state(1)[0]), episodes=episodes,
+                           replays=replays, online_seconds=online_seconds,
+                           replay_seconds=replay_seconds, snapshot=snapshot)
+
+
+def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
+                world: World, start_xy: np.ndarray, max_actions: int,
+                rng: np.random.Generator) -> dict:
+    """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
+
+    The learner sees the pose the robot reports (odometry in dynamic mode); the goal
+    is reached when the TRUE position is within the goal radius.
+    """
+    sim.reset(start_xy, heading=0.0)
+    pose = sim.pose()
+    true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
+    idx, raw, p = cells.activations(pose[:2])
+    previous, contacts, reached = None, 0, False
+    actions = 0
+    while actions < max_actions and not reached:
+        mask = sim.action_mask()
+        action = learner.act(rng, idx, p, mask, previous)
+        contacts += sim.step(action)
+        actions += 1
+        pose = sim.pose()
+        true_pose = sim.true_pose()
+        reached = bool(np.hypot(*(true_pose[:2] - world.goal)) < world.goal_radius)
+        next_idx, next_raw, next_p = cells.activations(pose[:2])
+        learner.update(idx, p, action, float(reached), next_idx, next_p, reached, mask=mask)
+        path_matrix.update(idx, raw, next_idx, next_raw)
+        idx, raw, p, previous = next_idx, next_raw, next_p, action
+        true_xy.append(true_pose[:2])
+        odometry_xy.append(pose[:2])
+    return {"actions": actions, "reached_goal": reached, "capped": not reached,
+            "contacts": contacts, "true_xy": np.array(true_xy),
+            "odometry_xy": np.array(odometry_xy)}
