@@ -1,0 +1,264 @@
+"""Sweeps: every trial of a config (worlds x budgets x trials), run locally or on Dask.
+
+The parent process plans the trials, skips those already in ``results.sqlite``, hands
+the rest to workers (a process pool of ``workers`` processes, each with its own
+``Session`` and so its own PyBullet clients; or a Dask cluster) and stores each
+``TrialResult`` as it comes back: the parent is the single writer, and every trial is
+one transaction. A trial's result depends only on the config and the trial's
+identity (``runner.trial_seed``), never on the worker that ran it or the order of
+completion, so any split of the work gives the same results.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import sys
+import threading
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from tqdm import tqdm
+
+from pcnav.config import Config, from_dict
+from pcnav.errors import ConfigError, PcnavError
+from pcnav.report import summary_line, write_table1
+from pcnav.results import ResultStore, write_episodes_csv
+from pcnav.runner import Session, TrialResult
+
+START_METHOD = "spawn"
+"""Worker processes start fresh: forking a parent that holds PyBullet clients or numba
+threads is unsafe."""
+
+
+@dataclass(frozen=True, order=True)
+class TrialSpec:
+    """One trial to run: the world's file and name, the replay budget, the trial index."""
+
+    world: str
+    budget: int
+    trial: int
+    world_path: str = field(compare=False)
+
+    @property
+    def key(self) -> tuple[str, int, int]:
+        return (self.world, self.budget, self.trial)
+
+
+def validate(cfg: Config, source: str = "<config>") -> Session:
+    """Check what the config file cannot check alone; returns a Session with every world
+    loaded (and its place cells and optimal actions computed).
+
+    Raises ConfigError / WorldError naming ``source`` or the world file: a budget < 0,
+    a repeated budget or world name, a world file that is missing or does not load.
+    """
+    protocol = cfg.protocol
+    if not protocol.worlds:
+        raise ConfigError(f"{source}: protocol.worlds: must list at least one world")
+    if not protocol.budgets:
+        raise ConfigError(f"{source}: protocol.budgets: must list at least one budget")
+    for i, budget in enumerate(protocol.budgets):
+        if budget < 0:
+            raise ConfigError(f"{source}: protocol.budgets[{i}]: must be >= 0, not {budget}")
+    if len(set(protocol.budgets)) != len(protocol.budgets):
+        raise ConfigError(f"{source}: protocol.budgets: repeated budget in {protocol.budgets}")
+    session = Session(cfg)
+    names: dict[str, str] = {}
+    for i, path in enumerate(protocol.worlds):
+        if not Path(path).is_file():
+            raise ConfigError(f"{source}: protocol.worlds[{i}]: {path}: no such file")
+        world = session.world(path)
+        if world.name in names:
+            raise ConfigError(f"{source}: protocol.worlds: {names[world.name]} and {path} "
+                              f"are both named {world.name!r}")
+        names[world.name] = path
+        session.cells(path)
+        session.optimal_actions(path)
+    return session
+
+
+def plan(cfg: Config, session: Session) -> list[TrialSpec]:
+    """Every trial of the config, in order: world (config order), budget, trial index."""
+    return [TrialSpec(session.world(path).name, int(budget), trial, path)
+            for path in cfg.protocol.worlds
+            for budget in cfg.protocol.budgets
+            for trial in range(cfg.protocol.trials)]
+
+
+# --- workers ---------------------------------------------------------------------------
+
+_worker_session: Session | None = None
+
+
+def _init_worker(config: dict[str, Any]) -> None:
+    """Process-pool initialiser: one Session (one set of PyBullet clients) per process."""
+    global _worker_session
+    _worker_session = Session(from_dict(config, "<worker>"))
+
+
+def _run_in_worker(world_path: str, budget: int, trial: int) -> TrialResult:
+    return _worker_session.run_trial(world_path, budget, trial)
+
+
+_dask_sessions = threading.local()
+
+
+def _run_on_dask(config_json: str, world_path: str, budget: int, trial: int) -> TrialResult:
+    """A Dask task: one Session per worker thread and config, kept between tasks."""
+    sessions = getattr(_dask_sessions, "by_config", None)
+    if sessions is None:
+        sessions = _dask_sessions.by_config = {}
+    if config_json not in sessions:
+        sessions[config_json] = Session(from_dict(json.loads(config_json), "<dask worker>"))
+    return sessions[config_json].run_trial(world_path, budget, trial)
+
+
+class Backend:
+    """Where trials run: in this process, a local process pool, or a Dask cluster."""
+
+    def __init__(self, cfg: Config, session: Session, workers: int | None = None,
+                 scheduler: str | None = None):
+        self.cfg, self.session, self.scheduler = cfg, session, scheduler
+        self.workers = (os.cpu_count() or 1) if workers is None else workers
+        if self.workers < 1:
+            raise PcnavError(f"--workers {self.workers}: must be >= 1")
+        self._client = None
+        if scheduler is not None:
+            try:
+                from distributed import Client
+                self._client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError, ValueError) as err:
+                raise PcnavError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+
+    def describe(self) -> str:
+        if self._client is not None:
+            return f"Dask scheduler {self.scheduler}"
+        return f"{self.workers} worker{'s' if self.workers > 1 else ''}"
+
+    def run(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+        """Run ``specs``; yield each TrialResult as soon as it is done (any order)."""
+        if not specs:
+            return
+        if self._client is not None:
+            yield from self._run_dask(specs)
+        elif self.workers == 1:
+            for spec in specs:
+                yield self.session.run_trial(spec.world_path, spec.budget, spec.trial)
+        else:
+            yield from self._run_pool(specs)
+
+    def _run_pool(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)),
+                                   mp_context=multiprocessing.get_context(START_METHOD),
+                                   initializer=_init_worker, initargs=(self.cfg.to_dict(),))
+        try:
+            futures = [pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
+                       for s in specs]
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def _run_dask(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+        from distributed import as_completed as dask_completed
+
+        config_json = json.dumps(self.cfg.to_dict(), sort_keys=True)
+        futures = [self._client.submit(_run_on_dask, config_json, s.world_path, s.budget,
+                                       s.trial, pure=False) for s in specs]
+        try:
+            for future in dask_completed(futures):
+                yield future.result()
+        finally:
+            self._client.cancel(futures)
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+
+# --- the sweep -------------------------------------------------------------------------
+
+@dataclass
+class SweepOutputs:
+    """Where a sweep's outputs are, and how many trials it ran now (the rest were stored)."""
+
+    out_dir: Path
+    database: Path
+    episodes_csv: Path
+    table_md: Path
+    table_csv: Path
+    figures: list[Path]
+    ran: int
+    stored: int
+
+
+def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
+              workers: int | None = None, scheduler: str | None = None,
+              figures: bool = True, progress: bool = True,
+              stdout: IO[str] | None = None) -> SweepOutputs:
+    """Run every trial of ``cfg`` not yet stored in ``out_dir``, then write the outputs.
+
+    Nothing is written before the config, every world and the results folder (if it
+    exists) have been checked. Prints one summary line per finished world x budget to
+    ``stdout``; the progress bar goes to stderr.
+    """
+    stdout = stdout or sys.stdout
+    out_dir = Path(out_dir)
+    session = validate(cfg, source)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise PcnavError(f"--out {out_dir}: exists and is not a folder")
+    specs = plan(cfg, session)
+    backend = Backend(cfg, session, workers, scheduler)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
+            for path in cfg.protocol.worlds:
+                store.check_world(session.world(path), path)
+            stored = store.stored_keys()
+            todo = [s for s in specs if s.key not in stored]
+            left: dict[tuple[str, int], int] = {}
+            for spec in todo:
+                left[spec.world, spec.budget] = left.get((spec.world, spec.budget), 0) + 1
+            for world, budget in dict.fromkeys((s.world, s.budget) for s in specs):
+                if (world, budget) not in left:
+                    print(_group_line(store, specs, world, budget) + " (stored)", file=stdout)
+            print(f"{len(todo)} of {len(specs)} trials to run on {backend.describe()}; "
+                  f"results in {out_dir}", file=stdout, flush=True)
+            config = cfg.to_dict()
+            with tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial",
+                      file=sys.stderr, disable=not progress, dynamic_ncols=True) as bar:
+                for result in backend.run(todo):
+                    store.add_trial(result, config)
+                    bar.update(1)
+                    group = (result.world, result.budget)
+                    left[group] -= 1
+                    if left[group] == 0:
+                        bar.write(_group_line(store, specs, *group), file=stdout)
+            rows = store.episode_rows(s.key for s in specs)
+            names = [session.world(p).name for p in cfg.protocol.worlds]
+            episodes_csv = write_episodes_csv(rows, out_dir / "episodes.csv")
+            table_md, table_csv = write_table1(rows, out_dir, names)
+            pngs = []
+            if figures:
+                from pcnav.figures import write_figures  # matplotlib only when asked for
+                pngs = write_figures(store, session, specs, out_dir / "figures")
+    finally:
+        backend.close()
+    outputs = SweepOutputs(out_dir, out_dir / "results.sqlite", episodes_csv, table_md,
+                           table_csv, pngs, ran=len(todo), stored=len(specs) - len(todo))
+    print(f"results: {outputs.database}\nepisodes: {episodes_csv}\ntable: {table_md} "
+          f"({table_csv.name})", file=stdout)
+    if pngs:
+        print(f"figures: {out_dir / 'figures'} ({len(pngs)} PNG)", file=stdout)
+    return outputs
+
+
+def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budget: int) -> str:
+    keys = [s.key for s in specs if (s.world, s.budget) == (world, budget)]
+    return summary_line(world, budget, store.episode_rows(keys))
+

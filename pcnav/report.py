@@ -1,0 +1,131 @@
+"""Table I: median extra step ratio (and interquartile range) per world:start x budget.
+
+The paper's values (MODEL.md section 6) stand beside ours for the paper's mazes
+M000, M104 and M204; the authors' ``open.xml`` loads under the name ``open`` and
+stands for M000.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+PAPER_TABLE1: dict[str, dict[int, tuple[float, float, float, float]]] = {
+    "M000": {0: (11.750, 10.338, 13.174, 27.577), 16_000_000: (11.765, 1.054, 0.609, 0.308)},
+    "M104": {0: (10.906, 8.297, 13.609, 22.308), 16_000_000: (11.656, 1.698, 0.913, 0.885)},
+    "M204": {0: (17.406, 15.189, 17.957, 29.154), 16_000_000: (10.719, 3.257, 1.652, 1.461)},
+}
+"""The paper's Table I: median extra step ratio by maze, replay budget and start 1-4."""
+
+PAPER_ALIASES = {"open": "M000"}
+"""World names that stand for one of the paper's mazes."""
+
+TABLE_COLUMNS = ("world", "start", "budget", "trials", "median", "q1", "q3", "iqr",
+                 "capped", "paper")
+"""The columns of table1.csv."""
+
+
+def paper_value(world: str, start: int, budget: int) -> float | None:
+    """The paper's median for this maze, start (1-4) and budget, if it reports one."""
+    table = PAPER_TABLE1.get(PAPER_ALIASES.get(world, world), {}).get(int(budget))
+    if table is None or not 1 <= start <= len(table):
+        return None
+    return table[start - 1]
+
+
+def _ordered(values: Iterable, order: Sequence | None) -> list:
+    values = set(values)
+    first = [v for v in (order or ()) if v in values]
+    return first + sorted(values - set(first))
+
+
+def summarize(rows: Iterable[dict], worlds: Sequence[str] | None = None) -> list[dict]:
+    """One summary per (world, start, budget) of episode rows.
+
+    Returns dicts with the keys of TABLE_COLUMNS: ``trials`` episodes summarised,
+    ``median``, quartiles ``q1``/``q3`` (numpy's linear interpolation) and ``iqr`` of
+    the extra step ratio, ``capped`` episodes, ``paper`` (None when not one of the
+    paper's). Ordered by world (``worlds`` first, in that order, then by name), start,
+    budget.
+    """
+    groups: dict[tuple[str, int, int], list[dict]] = {}
+    for row in rows:
+        groups.setdefault((row["world"], int(row["start"]), int(row["budget"])), []).append(row)
+    world_order = _ordered({w for w, _, _ in groups}, worlds)
+    summaries = []
+    for key in sorted(groups, key=lambda k: (world_order.index(k[0]), k[1], k[2])):
+        world, start, budget = key
+        ratios = np.array([r["extra_step_ratio"] for r in groups[key]], dtype=float)
+        q1, median, q3 = np.percentile(ratios, [25, 50, 75])
+        summaries.append({
+            "world": world, "start": start, "budget": budget, "trials": len(ratios),
+            "median": float(median), "q1": float(q1), "q3": float(q3), "iqr": float(q3 - q1),
+            "capped": sum(bool(r["capped"]) for r in groups[key]),
+            "paper": paper_value(world, start, budget)})
+    return summaries
+
+
+def format_budget(budget: int) -> str:
+    """16000000 -> '16e6', 1000 -> '1e3', 0 -> '0', 1500 -> '1500'."""
+    if budget == 0:
+        return "0"
+    exponent = len(str(budget)) - len(str(budget).rstrip("0"))
+    if exponent < 3:
+        return str(budget)
+    return f"{budget // 10 ** exponent}e{exponent}"
+
+
+def table1_markdown(summaries: Sequence[dict]) -> str:
+    """Table I as markdown: a row per world:start, per budget ours (median, IQR) and the
+    paper's."""
+    budgets = sorted({s["budget"] for s in summaries})
+    cells = {(s["world"], s["start"], s["budget"]): s for s in summaries}
+    rows = _ordered({(s["world"], s["start"]) for s in summaries},
+                    [(s["world"], s["start"]) for s in summaries])
+    header = ["world:start"]
+    for b in budgets:
+        header += [f"RB={format_budget(b)} median [Q1, Q3]", f"RB={format_budget(b)} paper"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for world, start in rows:
+        line = [f"{world}:{start}"]
+        for b in budgets:
+            s = cells.get((world, start, b))
+            if s is None:
+                line += ["", ""]
+                continue
+            capped = f", {s['capped']} capped" if s["capped"] else ""
+            line.append(f"{s['median']:.3f} [{s['q1']:.3f}, {s['q3']:.3f}] "
+                        f"(n={s['trials']}{capped})")
+            line.append("" if s["paper"] is None else f"{s['paper']:.3f}")
+        lines.append("| " + " | ".join(line) + " |")
+    note = ("Median extra step ratio A/M - 1 over trials, with its interquartile range; "
+            "RB = replay events between two episodes; 'paper': Table I of Hamilton et al.")
+    return "\n".join(lines) + "\n\n" + note + "\n"
+
+
+def write_table1(rows: Iterable[dict], out_dir: str | Path,
+                 worlds: Sequence[str] | None = None) -> tuple[Path, Path]:
+    """Write table1.md and table1.csv into ``out_dir``; returns both paths."""
+    out_dir = Path(out_dir)
+    summaries = summarize(rows, worlds)
+    md_path, csv_path = out_dir / "table1.md", out_dir / "table1.csv"
+    md_path.write_text(table1_markdown(summaries), encoding="utf-8")
+    with csv_path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(TABLE_COLUMNS)
+        for s in summaries:
+            writer.writerow(["" if s[c] is None else s[c] for c in TABLE_COLUMNS])
+    return md_path, csv_path
+
+
+def summary_line(world: str, budget: int, rows: Sequence[dict]) -> str:
+    """One line for a finished world x budget: trials, medians per start, capped episodes."""
+    by_start = summarize(rows)
+    medians = " / ".join(f"{s['median']:.2f}" for s in by_start)
+    trials = len({r["trial"] for r in rows})
+    capped = sum(bool(r["capped"]) for r in rows)
+    return (f"{world} RB={format_budget(budget)}: {trials} trials, median extra step ratio "
+            f"by start {medians}, {capped}/{len(rows)} episodes capped")

@@ -1,0 +1,284 @@
+"""results.sqlite: every trial of a sweep, each committed atomically when it finishes.
+
+One file per results folder. Tables:
+
+- ``meta``: the sweep's identity (the config minus the keys that may grow a sweep, see
+  :func:`sweep_identity`) and the schema version.
+- ``worlds``: each world's name, the file it came from and a fingerprint of its layout,
+  so a world of the same name but different walls is never mixed in.
+- ``trials``: one row per (world, budget, trial) with its seed, timings and the full
+  config it ran under (``Config.to_dict()`` JSON).
+- ``episodes``: one row per online episode (the columns of ``EpisodeRecord.row()``)
+  with the true and odometry trajectories as ``.npy`` blobs.
+- ``replays``: the statistics of each replay phase (JSON).
+- ``snapshots``: the arrays of ``TrialResult.snapshot`` (``.npy`` blobs).
+
+A trial is written in one transaction, so a sweep killed at any moment leaves only
+whole trials behind; the parent process is the single writer.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import sqlite3
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pcnav.errors import PcnavError
+
+SCHEMA_VERSION = 1
+
+EPISODE_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
+                   "extra_step_ratio", "reached_goal", "capped", "contacts", "seconds")
+"""The columns of episodes.csv, in order."""
+
+GROWABLE_KEYS = (("protocol", "worlds"), ("protocol", "budgets"), ("protocol", "trials"))
+"""Config keys that may differ between runs into one folder: they only add or drop trials."""
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS worlds (
+    name TEXT PRIMARY KEY, path TEXT NOT NULL, fingerprint TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trials (
+    world TEXT NOT NULL, budget INTEGER NOT NULL, trial INTEGER NOT NULL,
+    seed INTEGER NOT NULL, online_seconds REAL NOT NULL, replay_seconds REAL NOT NULL,
+    config TEXT NOT NULL, PRIMARY KEY (world, budget, trial));
+CREATE TABLE IF NOT EXISTS episodes (
+    world TEXT NOT NULL, budget INTEGER NOT NULL, trial INTEGER NOT NULL,
+    episode INTEGER NOT NULL, start INTEGER NOT NULL, actions INTEGER NOT NULL,
+    optimal_actions INTEGER NOT NULL, extra_step_ratio REAL NOT NULL,
+    reached_goal INTEGER NOT NULL, capped INTEGER NOT NULL, contacts INTEGER NOT NULL,
+    seconds REAL NOT NULL, true_xy BLOB NOT NULL, odometry_xy BLOB NOT NULL,
+    PRIMARY KEY (world, budget, trial, episode));
+CREATE TABLE IF NOT EXISTS replays (
+    world TEXT NOT NULL, budget INTEGER NOT NULL, trial INTEGER NOT NULL,
+    phase INTEGER NOT NULL, stats TEXT NOT NULL, PRIMARY KEY (world, budget, trial, phase));
+CREATE TABLE IF NOT EXISTS snapshots (
+    world TEXT NOT NULL, budget INTEGER NOT NULL, trial INTEGER NOT NULL,
+    name TEXT NOT NULL, array BLOB NOT NULL, PRIMARY KEY (world, budget, trial, name));
+"""
+
+
+class ResultsMismatchError(PcnavError):
+    """A results folder that holds the results of a different experiment."""
+
+
+def sweep_identity(config: dict[str, Any]) -> dict[str, Any]:
+    """The part of a config (``Config.to_dict()``) that every trial of one folder shares.
+
+    Everything that can change a trial's result counts (learning, replay, robot,
+    place cells, world recipe, protocol.seed, protocol.max_actions). The world list,
+    the budget list and the trial count do not: changing them extends (or narrows) the
+    sweep, and trials already stored are reused.
+    """
+    identity = json.loads(json.dumps(config))
+    for section, key in GROWABLE_KEYS:
+        identity.get(section, {}).pop(key, None)
+    return identity
+
+
+def world_fingerprint(world: Any) -> str:
+    """A hash of what makes a world's layout (walls, starts, goal, arena), not its path."""
+    layout = {
+        "arena": [float(v) for v in world.arena],
+        "walls": np.round(np.asarray(world.walls, dtype=float).reshape(-1, 4), 9).tolist(),
+        "starts": np.round(np.asarray(world.starts, dtype=float), 9).tolist(),
+        "goal": np.round(np.asarray(world.goal, dtype=float), 9).tolist(),
+        "goal_radius": float(world.goal_radius),
+        "wall_thickness": float(world.wall_thickness),
+        "place_cells": Path(world.place_cells).name if world.place_cells else None,
+    }
+    return hashlib.sha256(json.dumps(layout, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _first_difference(a: Any, b: Any, where: str = "") -> str | None:
+    """The dotted key of the first difference between two nested dicts, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            sub = f"{where}.{key}" if where else key
+            if key not in a or key not in b:
+                return f"{sub} missing on one side"
+            diff = _first_difference(a[key], b[key], sub)
+            if diff:
+                return diff
+        return None
+    return None if a == b else f"{where} is {json.dumps(a)} there, {json.dumps(b)} here"
+
+
+def _to_blob(array: np.ndarray) -> bytes:
+    buffer = io.BytesIO()
+    np.save(buffer, np.asarray(array), allow_pickle=False)
+    return buffer.getvalue()
+
+
+def _from_blob(blob: bytes) -> np.ndarray:
+    return np.load(io.BytesIO(blob), allow_pickle=False)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot store {type(value).__name__} as JSON")
+
+
+class ResultStore:
+    """A results.sqlite file. Open it with :meth:`open`; use as a context manager."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
+        self._db = sqlite3.connect(self.path, isolation_level=None)
+        self._db.execute("PRAGMA synchronous = FULL")
+        self._db.executescript(_SCHEMA)
+
+    @classmethod
+    def open(cls, path: str | Path, config: dict[str, Any]) -> ResultStore:
+        """Open (or create) the store for a sweep of ``config``; refuse a different one."""
+        store = cls(path)
+        identity = sweep_identity(config)
+        stored = store._meta("identity")
+        if stored is None:
+            store._db.execute("BEGIN IMMEDIATE")
+            store._db.execute("INSERT INTO meta VALUES ('identity', ?), ('schema', ?)",
+                              (json.dumps(identity, sort_keys=True), str(SCHEMA_VERSION)))
+            store._db.execute("COMMIT")
+        else:
+            diff = _first_difference(json.loads(stored), identity)
+            if diff:
+                store.close()
+                raise ResultsMismatchError(
+                    f"{path}: holds results of a different config ({diff}); only "
+                    "protocol.worlds, protocol.budgets and protocol.trials may change "
+                    "between runs into one folder: choose another --out")
+        return store
+
+    def check_world(self, world: Any, path: str) -> None:
+        """Record the world's fingerprint, or refuse a different world under a stored name."""
+        fingerprint = world_fingerprint(world)
+        row = self._db.execute("SELECT path, fingerprint FROM worlds WHERE name = ?",
+                               (world.name,)).fetchone()
+        if row is None:
+            self._db.execute("INSERT INTO worlds VALUES (?, ?, ?)", (world.name, path, fingerprint))
+        elif row[1] != fingerprint:
+            raise ResultsMismatchError(
+                f"{self.path}: world {world.name!r} from {path} differs from the world of the "
+                f"same name stored from {row[0]}: choose another --out")
+
+    def _meta(self, key: str) -> str | None:
+        row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return row[0] if row else None
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> ResultStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def stored_keys(self) -> set[tuple[str, int, int]]:
+        """(world name, budget, trial) of every stored trial."""
+        return set(self._db.execute("SELECT world, budget, trial FROM trials"))
+
+    def add_trial(self, result: Any, config: dict[str, Any]) -> None:
+        """Store one ``TrialResult`` and the config it ran under, in one transaction."""
+        key = (result.world, int(result.budget), int(result.trial))
+        db = self._db
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            db.execute("INSERT INTO trials VALUES (?, ?, ?, ?, ?, ?, ?)",
+                       (*key, int(result.seed), float(result.online_seconds),
+                        float(result.replay_seconds), json.dumps(config, sort_keys=True)))
+            for ep in result.episodes:
+                row = ep.row()
+                db.execute(f"INSERT INTO episodes VALUES ({', '.join('?' * 14)})",
+                           (*key, int(row["episode"]), int(row["start"]), int(row["actions"]),
+                            int(row["optimal_actions"]), float(row["extra_step_ratio"]),
+                            int(bool(row["reached_goal"])), int(bool(row["capped"])),
+                            int(row["contacts"]), float(row["seconds"]),
+                            _to_blob(ep.true_xy), _to_blob(ep.odometry_xy)))
+            for phase, stats in enumerate(result.replays, start=1):
+                db.execute("INSERT INTO replays VALUES (?, ?, ?, ?, ?)",
+                           (*key, phase, json.dumps(stats, default=_json_default, sort_keys=True)))
+            for name, array in sorted(result.snapshot.items()):
+                db.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?)",
+                           (*key, name, _to_blob(array)))
+            db.execute("COMMIT")
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+
+    def episode_rows(self, keys: Iterable[tuple[str, int, int]] | None = None) -> list[dict]:
+        """Episode rows (the columns of EPISODE_COLUMNS), ordered by world, budget, trial,
+        episode; only the trials in ``keys`` when given."""
+        cursor = self._db.execute(
+            f"SELECT {', '.join(EPISODE_COLUMNS)} FROM episodes "
+            "ORDER BY world, budget, trial, episode")
+        wanted = None if keys is None else set(keys)
+        rows = []
+        for values in cursor:
+            row = dict(zip(EPISODE_COLUMNS, values, strict=True))
+            if wanted is not None and (row["world"], row["budget"], row["trial"]) not in wanted:
+                continue
+            row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
+            rows.append(row)
+        return rows
+
+    def load_trial(self, world: str, budget: int, trial: int) -> Any:
+        """One stored trial as a ``TrialResult`` (trajectories and snapshot included)."""
+        from pcnav.runner import EpisodeRecord, TrialResult  # the runner pulls in the simulator
+
+        key = (world, int(budget), int(trial))
+        head = self._db.execute(
+            "SELECT seed, online_seconds, replay_seconds FROM trials "
+            "WHERE world = ? AND budget = ? AND trial = ?", key).fetchone()
+        if head is None:
+            raise KeyError(key)
+        episodes = []
+        for values in self._db.execute(
+                f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "
+                "WHERE world = ? AND budget = ? AND trial = ? ORDER BY episode", key):
+            row = dict(zip(EPISODE_COLUMNS, values[:-2], strict=True))
+            row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
+            episodes.append(EpisodeRecord(**row, true_xy=_from_blob(values[-2]),
+                                          odometry_xy=_from_blob(values[-1])))
+        replays = [json.loads(s) for (s,) in self._db.execute(
+            "SELECT stats FROM replays WHERE world = ? AND budget = ? AND trial = ? "
+            "ORDER BY phase", key)]
+        snapshot = {name: _from_blob(blob) for name, blob in self._db.execute(
+            "SELECT name, array FROM snapshots WHERE world = ? AND budget = ? AND trial = ?",
+            key)}
+        return TrialResult(world=world, budget=int(budget), trial=int(trial), seed=head[0],
+                           episodes=episodes, replays=replays, online_seconds=head[1],
+                           replay_seconds=head[2], snapshot=snapshot)
+
+    def trial_config(self, world: str, budget: int, trial: int) -> dict[str, Any]:
+        """The config one stored trial ran under."""
+        row = self._db.execute("SELECT config FROM trials WHERE world = ? AND budget = ? "
+                               "AND trial = ?", (world, int(budget), int(trial))).fetchone()
+        if row is None:
+            raise KeyError((world, budget, trial))
+        return json.loads(row[0])
+
+
+def write_episodes_csv(rows: Iterable[dict], path: str | Path) -> Path:
+    """Write episode rows to CSV (booleans as 0/1, floats in full precision)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(EPISODE_COLUMNS)
+        for row in rows:
+            writer.writerow([int(v) if isinstance(v, bool) else repr(v) if isinstance(v, float)
+                             else v for v in (row[c] for c in EPISODE_COLUMNS)])
+    tmp.replace(path)
+    return path
