@@ -142,3 +142,50 @@ def free_distances(xy: np.ndarray, edges: np.ndarray, footprint: Footprint,
 def action_mask(free: np.ndarray, step: float, clearance: float) -> np.ndarray:
     """(8,) bool: action j is free iff free[j] exceeds step + clearance (tolerance 1e-9)."""
     return np.asarray(free) > step + clearance + MASK_TOLERANCE
+
+
+def point_segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """(P, K) distance from each point to each segment (m); points (P, 2), segments (K, 4)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)[:, None, :]
+    s = np.asarray(segments, dtype=float).reshape(-1, 4)[None, :, :]
+    a, d = s[..., :2], s[..., 2:] - s[..., :2]
+    dd = (d * d).sum(axis=-1)
+    t = np.clip(((p - a) * d).sum(axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * d), axis=-1)
+
+
+def segment_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(A, B) shortest distance between each segment of ``a`` (A, 4) and of ``b`` (B, 4) (m).
+
+    Zero where two segments cross or touch; otherwise the minimum over the four
+    end-point-to-segment distances, which is exact for non-crossing segments.
+    """
+    a = np.asarray(a, dtype=float).reshape(-1, 4)
+    b = np.asarray(b, dtype=float).reshape(-1, 4)
+    d = np.minimum.reduce([
+        point_segment_distances(a[:, :2], b), point_segment_distances(a[:, 2:], b),
+        point_segment_distances(b[:, :2], a).T, point_segment_distances(b[:, 2:], a).T])
+    crossing = np.array([crosses_any_wall(a[:, :2], a[:, 2:], w[None]) for w in b]).T
+    return np.where(crossing.reshape(d.shape), 0.0, d)
+
+
+def wall_distances(points: np.ndarray, walls: np.ndarray, thickness: float) -> np.ndarray:
+    """(P,) distance from each point to the nearest wall box, 0 inside one (m).
+
+    walls (K, 4) are the segments; each box is ``thickness`` wide, centred on its
+    segment, as in :func:`wall_edges`.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    walls = np.asarray(walls, dtype=float).reshape(-1, 4)
+    if len(walls) == 0:
+        return np.full(len(points), np.inf)
+    edges = wall_edges(walls, thickness).reshape(4, -1, 4)
+    outside = np.min([point_segment_distances(points, e) for e in edges], axis=0)  # (P, K)
+    a, d = walls[None, :, :2], walls[None, :, 2:] - walls[None, :, :2]
+    length = np.linalg.norm(d, axis=-1)
+    u = d / np.where(length > 0, length, 1.0)[..., None]
+    r = points[:, None, :] - a
+    along = (r * u).sum(axis=-1)
+    across = np.abs(r[..., 0] * u[..., 1] - r[..., 1] * u[..., 0])
+    inside = (along >= 0) & (along <= length) & (across <= 0.5 * thickness)
+    return np.where(inside, 0.0, outside).min(axis=1)

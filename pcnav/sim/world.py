@@ -2,9 +2,21 @@
 
 from __future__ import annotations
 
+import json
+import math
+import os
+import tempfile
+import tomllib
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
+
+from pcnav.config import RobotConfig, WorldConfig
+from pcnav.errors import WorldError
+from pcnav.geometry import Footprint, wall_distances, wall_edges
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,3 +50,228 @@ class World:
     def segments(self) -> np.ndarray:
         """(4 + K, 4) every wall, boundary first."""
         return np.vstack([self.boundary(), np.asarray(self.walls, dtype=float).reshape(-1, 4)])
+
+    def edges(self) -> np.ndarray:
+        """(16 + 4K, 4) the edges of every wall's box, as the simulator and the mask see them."""
+        return wall_edges(self.segments(), self.wall_thickness)
+
+    def at_goal(self, xy: np.ndarray) -> bool:
+        """Whether position xy (m) is in the goal region: within ``goal_radius`` of the goal."""
+        d = np.asarray(xy, dtype=float) - self.goal
+        return bool(d @ d < self.goal_radius**2)
+
+
+BODY = RobotConfig(shape="body")
+"""pcnav's own robot: the footprint worlds are validated for unless told otherwise."""
+
+_TOML_KEYS = ("name", "arena", "goal", "goal_radius", "wall_thickness", "place_cells",
+              "starts", "walls")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise WorldError(f"{where} must be a number, not {value!r}")
+    try:
+        x = float(value)
+    except ValueError:
+        raise WorldError(f"{where} must be a number, not {value!r}") from None
+    if not math.isfinite(x):
+        raise WorldError(f"{where} must be finite, not {value!r}")
+    return x
+
+
+def _rows(value: Any, width: int, where: str) -> np.ndarray:
+    """(N, width) floats from a list of lists, each item checked."""
+    if not isinstance(value, list):
+        raise WorldError(f"{where} must be a list, not {type(value).__name__}")
+    out = np.empty((len(value), width))
+    for i, row in enumerate(value):
+        if not isinstance(row, list) or len(row) != width:
+            raise WorldError(f"{where}[{i}] must be a list of {width} numbers, not {row!r}")
+        out[i] = [_number(v, f"{where}[{i}][{k}]") for k, v in enumerate(row)]
+    return out
+
+
+def _from_toml(path: Path, cfg: WorldConfig) -> World:
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        raise WorldError(f"not valid TOML ({err})") from None
+    unknown = sorted(set(data) - set(_TOML_KEYS))
+    if unknown:
+        raise WorldError(f"unknown key '{unknown[0]}' (known: {', '.join(_TOML_KEYS)})")
+    for key in ("arena", "goal", "starts", "walls"):
+        if key not in data:
+            raise WorldError(f"missing '{key}'")
+    arena = _rows([data["arena"]], 4, "arena")[0]
+    goal = _rows([data["goal"]], 2, "goal")[0]
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise WorldError(f"name must be a string, not {name!r}")
+    cells = data.get("place_cells")
+    if cells is not None:
+        if not isinstance(cells, str):
+            raise WorldError(f"place_cells must be a string, not {cells!r}")
+        cells = str((path.parent / cells).resolve())
+        if not Path(cells).is_file():
+            raise WorldError(f"place_cells: no such file {cells}")
+    return World(
+        name=name, arena=tuple(arena), walls=_rows(data["walls"], 4, "walls"),
+        starts=_rows(data["starts"], 2, "starts"), goal=goal,
+        goal_radius=_number(data.get("goal_radius", cfg.goal_radius), "goal_radius"),
+        wall_thickness=_number(data.get("wall_thickness", cfg.wall_thickness),
+                               "wall_thickness"),
+        place_cells=cells, source=str(path))
+
+
+def _from_xml(path: Path, cfg: WorldConfig) -> World:
+    """The authors' maze: <wall x1 y1 x2 y2/> (the first four close the arena),
+    <startPositions><pos x y w/></startPositions> (w, the heading, is not used) and
+    <feeder x y/> (the goal). Goal radius and wall thickness come from ``cfg``."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError as err:
+        raise WorldError(f"not valid XML ({err})") from None
+
+    def attrs(element, names, where):
+        for n in names:
+            if element.get(n) is None:
+                raise WorldError(f"{where}: missing attribute '{n}'")
+        return [_number(element.get(n), f"{where} attribute '{n}'") for n in names]
+
+    walls = np.array([attrs(e, ("x1", "y1", "x2", "y2"), f"wall {i + 1}")
+                      for i, e in enumerate(root.iter("wall"))]).reshape(-1, 4)
+    if len(walls) < 4:
+        raise WorldError(f"needs the four arena walls first, found {len(walls)} walls")
+    box = walls[:4]
+    arena = (box[:, [0, 2]].min(), box[:, [0, 2]].max(), box[:, [1, 3]].min(),
+             box[:, [1, 3]].max())
+    sides = {tuple(sorted([tuple(w[:2]), tuple(w[2:])])) for w in box}
+    expected = {tuple(sorted([tuple(s[:2]), tuple(s[2:])]))
+                for s in World("", arena, np.empty((0, 4)), np.empty((0, 2)), np.zeros(2),
+                               0.0, 0.0).boundary()}
+    if sides != expected:
+        raise WorldError("the first four walls do not close a rectangular arena")
+    starts = np.array([attrs(e, ("x", "y"), f"start {i + 1}")
+                       for i, e in enumerate(root.iter("pos"))]).reshape(-1, 2)
+    feeders = list(root.iter("feeder"))
+    if not feeders:
+        raise WorldError("no goal (<feeder x y/>)")
+    goal = np.array(attrs(feeders[0], ("x", "y"), "feeder"))
+    return World(name=path.stem, arena=tuple(float(a) for a in arena), walls=walls[4:],
+                 starts=starts, goal=goal, goal_radius=cfg.goal_radius,
+                 wall_thickness=cfg.wall_thickness, source=str(path))
+
+
+def validate(world: World, footprint: Footprint, step: float = 0.08) -> None:
+    """Raise WorldError (without the file prefix) unless the world can be used.
+
+    Checks: arena, radius and thickness sane; every wall of non-zero length inside the
+    arena; at least one start; every start and the goal inside the arena and at least the
+    robot's clearance from every wall box; every start can reach the goal region (A*).
+    """
+    from pcnav.sim.planner import min_actions  # the planner itself uses World
+
+    x0, x1, y0, y1 = world.arena
+    if not (x0 < x1 and y0 < y1):
+        raise WorldError(f"arena {list(world.arena)} is empty (need xmin < xmax, ymin < ymax)")
+    if world.goal_radius <= 0:
+        raise WorldError(f"goal_radius must be > 0, not {world.goal_radius!r}")
+    if world.wall_thickness < 0:
+        raise WorldError(f"wall_thickness must be >= 0, not {world.wall_thickness!r}")
+    walls = np.asarray(world.walls, dtype=float).reshape(-1, 4)
+    for i, w in enumerate(walls):
+        if np.hypot(w[2] - w[0], w[3] - w[1]) <= 1e-9:
+            raise WorldError(f"wall {i + 1} {w.tolist()} has zero length")
+        if not (_inside(world, w[:2], 1e-9) and _inside(world, w[2:], 1e-9)):
+            raise WorldError(f"wall {i + 1} {w.tolist()} leaves the arena")
+    if len(world.starts) == 0:
+        raise WorldError("no start")
+    points = [(f"start {i + 1}", s) for i, s in enumerate(world.starts)] + [("goal", world.goal)]
+    dist = wall_distances(np.array([p for _, p in points]), world.segments(),
+                          world.wall_thickness)
+    for (what, p), d in zip(points, dist, strict=True):
+        if not _inside(world, p, 0.0):
+            raise WorldError(f"{what} ({p[0]:g}, {p[1]:g}) lies outside the arena")
+        if d < footprint.clearance - 1e-9:
+            raise WorldError(f"{what} ({p[0]:g}, {p[1]:g}) lies {d:.3f} m from a wall, "
+                             f"inside the robot's clearance of {footprint.clearance:g} m")
+    for i, s in enumerate(world.starts):
+        try:
+            min_actions(world, s, footprint, step)
+        except WorldError:
+            raise WorldError(f"start {i + 1} ({s[0]:g}, {s[1]:g}) cannot reach the goal "
+                             f"for this robot") from None
+
+
+def _inside(world: World, p: np.ndarray, tol: float) -> bool:
+    x0, x1, y0, y1 = world.arena
+    return bool(x0 - tol <= p[0] <= x1 + tol and y0 - tol <= p[1] <= y1 + tol)
+
+
+def load_world(path: str | Path, *, defaults: WorldConfig | None = None,
+               footprint: Footprint | None = None, step: float = 0.08) -> World:
+    """Read a world file, pcnav TOML (``*.toml``) or the authors' XML (``*.xml``), and
+    validate it for ``footprint`` (None: pcnav's body robot).
+
+    ``defaults`` supplies what the file leaves out (goal radius, wall thickness).
+    Any problem raises a one-line WorldError ``"<file>: <problem>"``.
+    """
+    path = Path(path)
+    cfg = defaults or WorldConfig()
+    footprint = footprint or Footprint.of(BODY)
+    try:
+        if not path.is_file():
+            raise WorldError("no such file")
+        if path.suffix.lower() == ".xml":
+            world = _from_xml(path, cfg)
+        elif path.suffix.lower() == ".toml":
+            world = _from_toml(path, cfg)
+        else:
+            raise WorldError("unknown world format (expected .toml or .xml)")
+        validate(world, footprint, step)
+    except WorldError as err:
+        raise WorldError(f"{path}: {err}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise WorldError(f"{path}: cannot read ({err})") from None
+    return world
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def to_toml(world: World, *, relative_to: Path | None = None, header: str = "") -> str:
+    """The pcnav TOML text of ``world``; place_cells written relative to ``relative_to``."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    lines += [f"name = {json.dumps(world.name)}",
+              "arena = [" + ", ".join(map(_fmt, world.arena)) + "]  # xmin, xmax, ymin, ymax (m)",
+              f"goal = [{_fmt(world.goal[0])}, {_fmt(world.goal[1])}]",
+              f"goal_radius = {_fmt(world.goal_radius)}",
+              f"wall_thickness = {_fmt(world.wall_thickness)}"]
+    if world.place_cells is not None:
+        cells = Path(world.place_cells)
+        if relative_to is not None and cells.is_absolute():
+            cells = Path(os.path.relpath(cells, relative_to))
+        lines.append(f"place_cells = {json.dumps(cells.as_posix())}")
+    lines.append("starts = [")
+    lines += [f"  [{_fmt(x)}, {_fmt(y)}]," for x, y in world.starts]
+    lines.append("]")
+    lines.append("walls = [  # x1, y1, x2, y2 (m); the arena's four sides are implied")
+    lines += ["  [" + ", ".join(map(_fmt, w)) + "]," for w in np.reshape(world.walls, (-1, 4))]
+    lines.append("]")
+    return "\n".join(lines) + "\n"
+
+
+def save_world(world: World, path: str | Path, *, header: str = "") -> None:
+    """Write ``world`` as pcnav TOML, atomically (a temporary file renamed into place)."""
+    path = Path(path)
+    text = to_toml(world, relative_to=path.resolve().parent, header=header)
+    fd, tmp = tempfile.mkstemp(dir=path.resolve().parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
