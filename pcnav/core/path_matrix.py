@@ -1,0 +1,108 @@
+"""The path matrix: what the robot remembers of its paths (MODEL.md section 4).
+
+After every online step t -> t+1, for every pair i != j of cells active at t or t+1,
+
+    c_ij <- O_ij * (c_ij + atan((P'_i(t+1) + P'_i(t)) / 2 * (P'_j(t+1) - P'_j(t))))
+
+with the UNnormalised activations P'. O_ij, the obstacle inhibitor, is 0 when the
+segment between the two centres properly crosses a wall.
+
+Which pairs can ever change: a cell active only at t and another active only at
+t+1 can be up to r_i + r_j + |x_{t+1} - x_t| apart, so every ordered pair closer
+than r_i + r_j + max_step is a *candidate*, and O is computed once for the
+candidates here. A step that brings together cells farther apart than that (a step
+longer than max_step) raises ValueError instead of being silently truncated.
+
+Storage: the candidates in compressed sparse rows (``indptr``, ``indices``, with
+ascending columns in each row) and their strengths ``values``; a candidate blocked
+by a wall keeps the value 0 for ever.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse
+from scipy.spatial import cKDTree
+
+from pcnav.core.place_cells import PlaceCells
+from pcnav.geometry import crosses_any_wall
+
+
+class PathMatrix:
+    """A sparse N x N matrix of connection strengths c_ij, zero at the start of a trial.
+
+    cells: the place cells; walls: (K, 4) wall segments including the arena's
+    boundary; max_step: the longest step between two updates (m).
+    """
+
+    def __init__(self, cells: PlaceCells, walls: np.ndarray, max_step: float = 0.08):
+        self.n_cells = len(cells)
+        self.max_step = float(max_step)
+        centres, radii = cells.centres, cells.radii
+        reach = 2.0 * radii.max() + self.max_step
+        pairs = cKDTree(centres).query_pairs(reach, output_type="ndarray").reshape(-1, 2)
+        i, j = pairs[:, 0], pairs[:, 1]
+        distance = np.linalg.norm(centres[i] - centres[j], axis=1)
+        close = distance <= radii[i] + radii[j] + self.max_step + 1e-12
+        i, j = i[close], j[close]
+        free = ~crosses_any_wall(centres[i], centres[j], np.asarray(walls, dtype=float))
+        rows, cols = np.concatenate([i, j]), np.concatenate([j, i])
+        free = np.concatenate([free, free])
+        order = np.lexsort((cols, rows))
+        rows, cols, self.inhibitor = rows[order], cols[order], free[order]
+        self._keys = rows.astype(np.int64) * self.n_cells + cols
+        self.indptr = np.searchsorted(rows, np.arange(self.n_cells + 1)).astype(np.int64)
+        self.indices = cols.astype(np.int64)
+        self.rows = rows.astype(np.int64)
+        self.values = np.zeros(len(cols))
+
+    def update(self, idx_t, raw_t, idx_t1, raw_t1) -> None:
+        """Apply Eq. 10 for the step t -> t+1, given both positions' sparse UNnormalised
+        activations (indices ascending, as from PlaceCells.activations)."""
+        cells = np.union1d(idx_t, idx_t1).astype(np.int64)
+        if len(cells) < 2:
+            return
+        before = np.zeros(len(cells))
+        after = np.zeros(len(cells))
+        before[np.searchsorted(cells, idx_t)] = raw_t
+        after[np.searchsorted(cells, idx_t1)] = raw_t1
+        term = np.arctan(np.outer((after + before) / 2.0, after - before))
+        keys = (cells[:, None] * self.n_cells + cells[None, :]).ravel()
+        term = term.ravel()
+        off_diagonal = keys // self.n_cells != keys % self.n_cells
+        keys, term = keys[off_diagonal], term[off_diagonal]
+        at = np.searchsorted(self._keys, keys)
+        found = np.zeros(len(keys), dtype=bool)
+        inside = at < len(self._keys)
+        found[inside] = self._keys[at[inside]] == keys[inside]
+        if not found.all():
+            far = keys[~found][0]
+            raise ValueError(
+                f"path matrix: cells {far // self.n_cells} and {far % self.n_cells} are both "
+                f"active across one step but farther apart than r_i + r_j + max_step "
+                f"({self.max_step} m): the step is too long")
+        free = self.inhibitor[at]
+        self.values[at[free]] += term[free]
+
+    def to_csr(self) -> scipy.sparse.csr_matrix:
+        """The N x N matrix C, zero entries dropped."""
+        nonzero = self.values != 0
+        return scipy.sparse.csr_matrix(
+            (self.values[nonzero], (self.rows[nonzero], self.indices[nonzero])),
+            shape=(self.n_cells, self.n_cells))
+
+    def strongest_connections(self, threshold: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Each cell's strongest outgoing connection, for the Fig. 4 plots.
+
+        Returns target (N,) int64, the cell j maximising c_ij, or -1 if no c_ij
+        exceeds ``threshold``; and strength (N,), that c_ij (0 where target is -1).
+        """
+        target = np.full(self.n_cells, -1, dtype=np.int64)
+        strength = np.zeros(self.n_cells)
+        for i in range(self.n_cells):
+            lo, hi = self.indptr[i], self.indptr[i + 1]
+            if hi > lo:
+                k = lo + int(np.argmax(self.values[lo:hi]))
+                if self.values[k] > threshold:
+                    target[i], strength[i] = self.indices[k], self.values[k]
+        return target, strength

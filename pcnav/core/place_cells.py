@@ -1,0 +1,200 @@
+"""Place cells: the state representation (MODEL.md section 2).
+
+Cell i has a centre c_i (m) and a field radius r_i (m). At position x, with
+d = |x - c_i|, its unnormalised activation is
+
+    P'_i = exp(ln(alpha) * d^2 / r_i^2)   if d < r_i, else 0,
+
+(1 at the centre, alpha at the border) and its normalised activation is
+P_i = P'_i / sum_k P'_k. Activations are returned sparsely (indices of the active
+cells and their values), found through a grid index whose bins are as wide as the
+largest radius, so that a lookup reads 3 x 3 bins instead of every cell.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from pcnav.config import PlaceCellConfig
+from pcnav.errors import PcnavError
+
+
+class PlaceCellError(PcnavError):
+    """A place-cell layout (CSV file or parameters) that cannot be used."""
+
+
+class CentreActivations(NamedTuple):
+    """Activations at every cell centre, in compressed sparse rows.
+
+    Row i (the state "at the centre of cell i") holds the cells
+    ``indices[indptr[i]:indptr[i + 1]]`` (ascending, always including i itself)
+    with unnormalised activations ``raw`` and normalised activations ``normalised``
+    at the same positions. indptr: (N + 1,) int64; the others: (nnz,).
+    """
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    raw: np.ndarray
+    normalised: np.ndarray
+
+
+_EMPTY_INDEX = np.zeros(0, dtype=np.int64)
+_EMPTY_VALUES = np.zeros(0)
+
+
+class PlaceCells:
+    """A fixed layout of N place cells with Gaussian-like fields of finite radius.
+
+    centres: (N, 2) metres; radii: (N,) metres, > 0; alpha: activation at the
+    field border, 0 < alpha <= 1. Treat instances as immutable.
+    """
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray, alpha: float):
+        centres = np.array(centres, dtype=float).reshape(-1, 2)
+        radii = np.array(radii, dtype=float).reshape(-1)
+        if len(centres) == 0:
+            raise PlaceCellError("place cells: the layout has no cells")
+        if len(radii) != len(centres):
+            raise PlaceCellError(f"place cells: {len(centres)} centres but {len(radii)} radii")
+        if not (np.isfinite(centres).all() and np.isfinite(radii).all() and (radii > 0).all()):
+            raise PlaceCellError("place cells: centres must be finite and radii finite and > 0")
+        if not 0.0 < alpha <= 1.0:
+            raise PlaceCellError(f"place_cells.alpha: must be in (0, 1], not {alpha!r}")
+        self.centres = centres
+        self.radii = radii
+        self.alpha = float(alpha)
+        self._log_alpha = math.log(self.alpha)
+        self._build_grid()
+        self._centre_table: CentreActivations | None = None
+
+    def __len__(self) -> int:
+        return len(self.centres)
+
+    # ------------------------------------------------------------------ layouts
+    @classmethod
+    def uniform(cls, cfg: PlaceCellConfig,
+                arena: tuple[float, float, float, float]) -> PlaceCells:
+        """The cfg.columns x cfg.rows grid covering the arena, borders included.
+
+        x = linspace(xmin, xmax, columns), y = linspace(ymin, ymax, rows); cells are
+        numbered row by row from (xmin, ymin), x varying fastest (as in u16_20.csv).
+        """
+        xmin, xmax, ymin, ymax = arena
+        x = np.linspace(xmin, xmax, cfg.columns)
+        y = np.linspace(ymin, ymax, cfg.rows)
+        gx, gy = np.meshgrid(x, y)
+        centres = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        return cls(centres, np.full(len(centres), cfg.radius), cfg.alpha)
+
+    @classmethod
+    def from_csv(cls, path: str | Path, alpha: float) -> PlaceCells:
+        """Read a layout from a CSV file with header ``x,y,r`` and one cell per line (m).
+
+        Blank lines are skipped. A malformed file raises PlaceCellError naming the
+        file, the line and the reason.
+        """
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise PlaceCellError(f"{path}: no such place-cell file") from None
+        except (OSError, UnicodeDecodeError) as err:
+            raise PlaceCellError(f"{path}: cannot read ({err})") from None
+        rows = [(n, row) for n, row in enumerate(csv.reader(text.splitlines()), start=1)
+                if any(field.strip() for field in row)]
+        if not rows:
+            raise PlaceCellError(f"{path}: empty file (expected a header x,y,r)")
+        line, header = rows[0]
+        if [h.strip().lower() for h in header] != ["x", "y", "r"]:
+            raise PlaceCellError(f"{path}:{line}: header must be x,y,r, not {','.join(header)}")
+        values = []
+        for line, row in rows[1:]:
+            if len(row) != 3:
+                raise PlaceCellError(f"{path}:{line}: expected 3 values x,y,r, got {len(row)}")
+            try:
+                x, y, r = (float(v) for v in row)
+            except ValueError:
+                raise PlaceCellError(f"{path}:{line}: not a number in {','.join(row)}") from None
+            if not all(math.isfinite(v) for v in (x, y, r)):
+                raise PlaceCellError(f"{path}:{line}: values must be finite")
+            if r <= 0:
+                raise PlaceCellError(f"{path}:{line}: radius must be > 0, not {r!r}")
+            values.append((x, y, r))
+        if not values:
+            raise PlaceCellError(f"{path}: no cells after the header")
+        data = np.array(values)
+        return cls(data[:, :2], data[:, 2], alpha)
+
+    @classmethod
+    def from_config(cls, cfg: PlaceCellConfig, arena: tuple[float, float, float, float],
+                    base_dir: Path | None = None) -> PlaceCells:
+        """``cfg.layout == 'uniform'``: the grid; otherwise a CSV path, relative to base_dir."""
+        if cfg.layout == "uniform":
+            return cls.uniform(cfg, arena)
+        path = Path(cfg.layout)
+        if base_dir is not None and not path.is_absolute():
+            path = Path(base_dir) / path
+        return cls.from_csv(path, cfg.alpha)
+
+    # -------------------------------------------------------------- activations
+    def _build_grid(self) -> None:
+        """Bin the centres on a square grid of side max(r) (cells sorted by bin)."""
+        self._bin = float(self.radii.max())
+        self._origin = self.centres.min(axis=0)
+        cell_bins = np.floor((self.centres - self._origin) / self._bin).astype(np.int64)
+        self._shape = cell_bins.max(axis=0) + 1  # bins along x, y
+        flat = cell_bins[:, 1] * self._shape[0] + cell_bins[:, 0]
+        self._order = np.argsort(flat, kind="stable")
+        self._bin_ptr = np.searchsorted(flat[self._order], np.arange(self._shape.prod() + 1))
+
+    def _candidates(self, xy: np.ndarray) -> np.ndarray:
+        """Cells in the 3 x 3 bins around xy: every cell whose field can contain xy."""
+        bx, by = np.floor((xy - self._origin) / self._bin).astype(np.int64)
+        nx, ny = self._shape
+        x0, x1 = max(bx - 1, 0), min(bx + 1, nx - 1)
+        if x0 > x1:
+            return _EMPTY_INDEX
+        parts = [self._order[self._bin_ptr[row * nx + x0]:self._bin_ptr[row * nx + x1 + 1]]
+                 for row in range(max(by - 1, 0), min(by + 1, ny - 1) + 1)]
+        return np.concatenate(parts) if parts else _EMPTY_INDEX
+
+    def activations(self, xy) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sparse activations at position xy (2,) metres.
+
+        Returns (idx, raw, p): idx (k,) int64 ascending, the active cells (d < r_i);
+        raw (k,) their unnormalised P'; p (k,) the normalised P, summing to 1.
+        Where no field contains xy (outside every field), all three are empty.
+        """
+        xy = np.asarray(xy, dtype=float).reshape(2)
+        idx = np.sort(self._candidates(xy))
+        d2 = ((self.centres[idx] - xy) ** 2).sum(axis=1)
+        r2 = self.radii[idx] ** 2
+        inside = d2 < r2
+        if not inside.any():
+            return _EMPTY_INDEX, _EMPTY_VALUES, _EMPTY_VALUES
+        idx, d2, r2 = idx[inside], d2[inside], r2[inside]
+        raw = np.exp(self._log_alpha * d2 / r2)
+        return idx, raw, raw / raw.sum()
+
+    def centre_activations(self) -> CentreActivations:
+        """The activation table at every cell centre (computed once, then cached)."""
+        if self._centre_table is None:
+            rows = [self.activations(c) for c in self.centres]
+            lengths = np.array([len(r[0]) for r in rows])
+            indptr = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+            self._centre_table = CentreActivations(
+                indptr,
+                np.concatenate([r[0] for r in rows]).astype(np.int64),
+                np.concatenate([r[1] for r in rows]),
+                np.concatenate([r[2] for r in rows]))
+        return self._centre_table
+
+    def fields_containing(self, xy) -> np.ndarray:
+        """(N,) bool: whether each cell's field contains xy (|xy - c_i| < r_i)."""
+        xy = np.asarray(xy, dtype=float).reshape(2)
+        return ((self.centres - xy) ** 2).sum(axis=1) < self.radii ** 2

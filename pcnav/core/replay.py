@@ -1,0 +1,379 @@
+"""Replay: offline learning from the path matrix between episodes (MODEL.md section 5).
+
+A replay phase performs ``budget`` replay events. A sequence starts at a cell drawn
+uniformly at random; one event from cell i draws j among C_i = {j != i : c_ij > T}
+with probability exp(c_ij) / sum_{k in C_i} exp(c_ik), takes as state the centre
+p_i, as action the heading closest to p_j - p_i, and applies the online TD(0)
+update with s = p_i, s' = p_j (terminal, reward 1, when the goal lies in cell j's
+field). A sequence ends ('goal') when it reaches a cell whose field contains the
+goal, ('loop') when the drawn cell is already in the sequence -- that event is
+neither learned from nor counted --, ('dead_end') when C_i is empty, ('length')
+after cfg.max_sequence_events events, or ('budget') when the budget is spent.
+Each sequence ends in exactly one way; after an event they are checked in the
+order goal, budget, length.
+
+Choices written down here:
+- Start cells are drawn uniformly among the *startable* cells (C_i not empty and
+  the goal outside the field): a sequence started elsewhere would end at once with
+  no event, so this is the same process without the empty draws. With no startable
+  cell, replay returns at once.
+- The states' activations are the normalised activations at the cell centres.
+- With the 'policy-gradient' actor rule, pi(s) is the softmax of the preferences
+  at p_i over all 8 actions (replay has no sensors, hence no mask, and no momentum).
+- Randomness: xoshiro256** seeded through splitmix64 from the explicit ``seed``;
+  uniforms are (x >> 11) * 2^-53. Nothing reads numpy's or numba's global state,
+  and the numba kernel and the plain-Python reference produce the same events and
+  bit-identical V and Q.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from pcnav.config import ReplayConfig
+from pcnav.core.actor_critic import N_ACTIONS, ActorCritic
+from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.place_cells import PlaceCells
+
+END_RULES = ("goal", "loop", "dead_end", "length", "budget")
+"""How a sequence can end, in the order of ReplayStats.ends."""
+_GOAL, _LOOP, _DEAD_END, _LENGTH, _BUDGET = range(len(END_RULES))
+
+_MASK64 = (1 << 64) - 1
+_TWO_M53 = 2.0 ** -53
+
+
+@dataclass
+class ReplayStats:
+    """What one replay phase did: events learned from, sequences, how each ended,
+    mean events per sequence, and wall-clock seconds (tables + events)."""
+
+    events: int = 0
+    sequences: int = 0
+    ends: dict[str, int] = field(default_factory=lambda: dict.fromkeys(END_RULES, 0))
+    mean_sequence_length: float = 0.0
+    seconds: float = 0.0
+
+
+class ReplayTables(NamedTuple):
+    """Everything the event loop reads, built once per replay phase.
+
+    row_ptr (N + 1,): row i's replayable targets are targets[row_ptr[i]:row_ptr[i+1]]
+    (c_ij > T), with cdf the cumulative draw probabilities (the last of each row is
+    exactly 1.0) and actions the action of each pair. goal_cell (N,) bool: the goal
+    lies in the cell's field. act_ptr, act_idx, act_p: the normalised activations
+    at each cell centre (CSR). startable (S,) int64: cells a sequence can start at.
+    """
+
+    row_ptr: np.ndarray
+    targets: np.ndarray
+    cdf: np.ndarray
+    actions: np.ndarray
+    goal_cell: np.ndarray
+    act_ptr: np.ndarray
+    act_idx: np.ndarray
+    act_p: np.ndarray
+    startable: np.ndarray
+
+
+def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal,
+                  threshold: float) -> ReplayTables:
+    """Per-row sampling tables and centre activations for one replay phase."""
+    n = path_matrix.n_cells
+    strong = path_matrix.values > threshold
+    rows = path_matrix.rows[strong]
+    targets = path_matrix.indices[strong]
+    c = path_matrix.values[strong]
+    row_ptr = np.searchsorted(rows, np.arange(n + 1)).astype(np.int64)
+    counts = np.diff(row_ptr)
+    # exp(c_ij - max_k c_ik): the row maximum is subtracted against overflow.
+    nonempty = counts > 0
+    row_max = np.zeros(len(c))
+    if len(c):
+        row_max = np.repeat(np.maximum.reduceat(c, row_ptr[:-1][nonempty]), counts[nonempty])
+    weights = np.exp(c - row_max)
+    cdf = np.empty(len(c))
+    for i in np.flatnonzero(counts):
+        lo, hi = row_ptr[i], row_ptr[i + 1]
+        cumulative = np.cumsum(weights[lo:hi])
+        cdf[lo:hi] = cumulative / cumulative[-1]
+        cdf[hi - 1] = 1.0
+    d = cells.centres[targets] - cells.centres[rows]
+    actions = (np.rint(np.arctan2(d[:, 1], d[:, 0]) / (np.pi / 4)).astype(np.int64)
+               % N_ACTIONS)
+    goal_cell = cells.fields_containing(goal)
+    startable = np.flatnonzero((counts > 0) & ~goal_cell).astype(np.int64)
+    centre = cells.centre_activations()
+    return ReplayTables(row_ptr, targets.astype(np.int64), cdf, actions, goal_cell,
+                        centre.indptr, centre.indices, centre.normalised, startable)
+
+
+def seed_state(seed: int) -> np.ndarray:
+    """(4,) uint64 xoshiro256** state from an integer seed >= 0, through splitmix64."""
+    if seed < 0:
+        raise ValueError(f"replay seed must be >= 0, not {seed}")
+    x = seed & _MASK64
+    state = []
+    for _ in range(4):
+        x = (x + 0x9E3779B97F4A7C15) & _MASK64
+        z = x
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+        state.append(z ^ (z >> 31))
+    return np.array(state, dtype=np.uint64)
+
+
+# ---------------------------------------------------------------- numba kernel
+@numba.njit(inline="always")
+def _rotl(x, k):
+    return (x << k) | (x >> (np.uint64(64) - k))
+
+
+@numba.njit(inline="always")
+def _next_uniform(s):
+    """xoshiro256**: advance the (4,) uint64 state s; return a uniform in [0, 1)."""
+    result = _rotl(s[1] * np.uint64(5), np.uint64(7)) * np.uint64(9)
+    t = s[1] << np.uint64(17)
+    s[2] ^= s[0]
+    s[3] ^= s[1]
+    s[1] ^= s[2]
+    s[0] ^= s[3]
+    s[2] ^= t
+    s[3] = _rotl(s[3], np.uint64(45))
+    return np.float64(result >> np.uint64(11)) * _TWO_M53
+
+
+@numba.njit(cache=True)
+def _replay_kernel(row_ptr, targets, cdf, actions, goal_cell, act_ptr, act_idx, act_p,
+                   startable, V, Q, gamma, alpha_v, alpha_q, policy_gradient, budget,
+                   max_length, state, ends):
+    """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
+    n_start = startable.shape[0]
+    in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
+    pi = np.empty(8)
+    events = 0
+    sequences = 0
+    while events < budget:
+        k = int(_next_uniform(state) * n_start)
+        i = startable[min(k, n_start - 1)]
+        in_sequence[i] = sequences
+        length = 0
+        while True:
+            lo = row_ptr[i]
+            hi = row_ptr[i + 1]
+            if lo == hi:
+                ends[_DEAD_END] += 1
+                break
+            u = _next_uniform(state)
+            m = lo
+            while m < hi - 1 and u >= cdf[m]:
+                m += 1
+            j = targets[m]
+            if in_sequence[j] == sequences:
+                ends[_LOOP] += 1
+                break
+            # TD(0) with s = centre of i, s' = centre of j, weights before the update.
+            s0 = act_ptr[i]
+            s1 = act_ptr[i + 1]
+            v_s = 0.0
+            for n in range(s0, s1):
+                v_s += act_p[n] * V[act_idx[n]]
+            if goal_cell[j]:
+                delta = 1.0 - v_s
+            else:
+                v_next = 0.0
+                for n in range(act_ptr[j], act_ptr[j + 1]):
+                    v_next += act_p[n] * V[act_idx[n]]
+                delta = gamma * v_next - v_s
+            a = actions[m]
+            if policy_gradient:
+                for b in range(8):
+                    q = 0.0
+                    for n in range(s0, s1):
+                        q += act_p[n] * Q[act_idx[n], b]
+                    pi[b] = q
+                q_max = pi[0]
+                for b in range(1, 8):
+                    q_max = max(q_max, pi[b])
+                total = 0.0
+                for b in range(8):
+                    pi[b] = np.exp(pi[b] - q_max)
+                    total += pi[b]
+                for b in range(8):
+                    pi[b] = -(pi[b] / total)
+                pi[a] += 1.0
+                g = alpha_q * delta
+                for n in range(s0, s1):
+                    for b in range(8):
+                        Q[act_idx[n], b] += g * act_p[n] * pi[b]
+            else:
+                g = alpha_q * delta
+                for n in range(s0, s1):
+                    Q[act_idx[n], a] += g * act_p[n]
+            g = alpha_v * delta
+            for n in range(s0, s1):
+                V[act_idx[n]] += g * act_p[n]
+            events += 1
+            length += 1
+            in_sequence[j] = sequences
+            if goal_cell[j]:
+                ends[_GOAL] += 1
+                break
+            if events == budget:
+                ends[_BUDGET] += 1
+                break
+            if length == max_length:
+                ends[_LENGTH] += 1
+                break
+            i = j
+        sequences += 1
+    return events, sequences
+
+
+def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic, goal,
+           budget: int, cfg: ReplayConfig, seed: int) -> ReplayStats:
+    """Perform ``budget`` replay events (numba kernel); updates actor_critic.V/Q in place.
+
+    goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``.
+    """
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, _kernel_events)
+
+
+def replay_reference(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic,
+                     goal, budget: int, cfg: ReplayConfig, seed: int) -> ReplayStats:
+    """The same events as :func:`replay` in plain Python (slow; for tests and benchmarks)."""
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, _reference_events)
+
+
+def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, events_fn) -> ReplayStats:
+    start = time.perf_counter()
+    if budget < 0:
+        raise ValueError(f"replay budget must be >= 0, not {budget}")
+    stats = ReplayStats()
+    state = seed_state(seed)
+    if budget > 0:
+        tables = replay_tables(path_matrix, cells, goal, cfg.threshold)
+        if len(tables.startable):
+            ends = np.zeros(len(END_RULES), dtype=np.int64)
+            stats.events, stats.sequences = events_fn(
+                tables, actor_critic, int(budget), int(cfg.max_sequence_events), state, ends)
+            stats.ends = dict(zip(END_RULES, (int(e) for e in ends), strict=True))
+            stats.mean_sequence_length = stats.events / stats.sequences
+    stats.seconds = time.perf_counter() - start
+    return stats
+
+
+def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
+    lc = ac.cfg
+    events, sequences = _replay_kernel(
+        *tables, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
+        lc.actor_rule == "policy-gradient", budget, max_length, state, ends)
+    return int(events), int(sequences)
+
+
+# ------------------------------------------------------ plain-Python reference
+def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
+    """The kernel's loop, one statement for one, on Python lists and ints."""
+    row_ptr, targets, cdf, actions = (t.tolist() for t in tables[:4])
+    goal_cell, act_ptr, act_idx, act_p, startable = (t.tolist() for t in tables[4:])
+    V, Q = ac.V.tolist(), ac.Q.tolist()
+    lc = ac.cfg
+    gamma, alpha_v, alpha_q = float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q)
+    policy_gradient = lc.actor_rule == "policy-gradient"
+    s = [int(x) for x in state]
+
+    def uniform() -> float:
+        result = ((((s[1] * 5) & _MASK64) << 7 | ((s[1] * 5) & _MASK64) >> 57) & _MASK64) * 9
+        result &= _MASK64
+        t = (s[1] << 17) & _MASK64
+        s[2] ^= s[0]
+        s[3] ^= s[1]
+        s[1] ^= s[2]
+        s[0] ^= s[3]
+        s[2] ^= t
+        s[3] = ((s[3] << 45) | (s[3] >> 19)) & _MASK64
+        return (result >> 11) * _TWO_M53
+
+    n_start = len(startable)
+    in_sequence = [-1] * len(V)
+    events = sequences = 0
+    while events < budget:
+        i = startable[min(int(uniform() * n_start), n_start - 1)]
+        in_sequence[i] = sequences
+        length = 0
+        while True:
+            lo, hi = row_ptr[i], row_ptr[i + 1]
+            if lo == hi:
+                ends[_DEAD_END] += 1
+                break
+            u = uniform()
+            m = lo
+            while m < hi - 1 and u >= cdf[m]:
+                m += 1
+            j = targets[m]
+            if in_sequence[j] == sequences:
+                ends[_LOOP] += 1
+                break
+            s0, s1 = act_ptr[i], act_ptr[i + 1]
+            v_s = 0.0
+            for n in range(s0, s1):
+                v_s += act_p[n] * V[act_idx[n]]
+            if goal_cell[j]:
+                delta = 1.0 - v_s
+            else:
+                v_next = 0.0
+                for n in range(act_ptr[j], act_ptr[j + 1]):
+                    v_next += act_p[n] * V[act_idx[n]]
+                delta = gamma * v_next - v_s
+            a = actions[m]
+            if policy_gradient:
+                pi = [0.0] * 8
+                for b in range(8):
+                    q = 0.0
+                    for n in range(s0, s1):
+                        q += act_p[n] * Q[act_idx[n]][b]
+                    pi[b] = q
+                q_max = max(pi)
+                total = 0.0
+                for b in range(8):
+                    pi[b] = math.exp(pi[b] - q_max)
+                    total += pi[b]
+                for b in range(8):
+                    pi[b] = -(pi[b] / total)
+                pi[a] += 1.0
+                g = alpha_q * delta
+                for n in range(s0, s1):
+                    row = Q[act_idx[n]]
+                    for b in range(8):
+                        row[b] += g * act_p[n] * pi[b]
+            else:
+                g = alpha_q * delta
+                for n in range(s0, s1):
+                    Q[act_idx[n]][a] += g * act_p[n]
+            g = alpha_v * delta
+            for n in range(s0, s1):
+                V[act_idx[n]] += g * act_p[n]
+            events += 1
+            length += 1
+            in_sequence[j] = sequences
+            if goal_cell[j]:
+                ends[_GOAL] += 1
+                break
+            if events == budget:
+                ends[_BUDGET] += 1
+                break
+            if length == max_length:
+                ends[_LENGTH] += 1
+                break
+            i = j
+        sequences += 1
+    ac.V[:] = V
+    ac.Q[:] = Q
+    state[:] = s
+    return events, sequences
