@@ -136,8 +136,12 @@ class ResultStore:
         self.path = Path(path)
         # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
         self._db = sqlite3.connect(self.path, isolation_level=None)
-        self._db.execute("PRAGMA synchronous = FULL")
-        self._db.executescript(_SCHEMA)
+        try:
+            self._db.execute("PRAGMA synchronous = FULL")
+            self._db.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as err:
+            self._db.close()
+            raise ResultsMismatchError(f"{path}: not a results database ({err})") from None
 
     @classmethod
     def open(cls, path: str | Path, config: dict[str, Any]) -> ResultStore:

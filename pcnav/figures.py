@@ -1,0 +1,211 @@
+"""The sweep's figures (PNG, metres on the spatial axes).
+
+- Fig. 5: each world with its optimal paths (A* of the planner) from starts 1-4.
+- Fig. 6: box plots of the extra step ratio per episode and replay budget.
+- Fig. 7: the trajectories of one trial per budget.
+- The path matrix's strongest connection per cell and the value map after episode 1
+  (and the replay phase that follows it).
+
+Every plot function takes optional ``fig``/``ax`` and returns ``(fig, ax)``; nothing
+calls ``plt.show()``. Figures are ``matplotlib.figure.Figure`` objects rendered by the
+Agg canvas, so no GUI backend is ever touched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from pcnav.plots import plot_world
+from pcnav.report import PAPER_ALIASES, format_budget, paper_value
+
+EPISODE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+BUDGET_COLORS = ("tab:gray", "tab:blue", "tab:orange", "tab:green", "tab:purple")
+
+
+def _axes(fig: Figure | None, ax: Any, size: tuple[float, float]) -> tuple[Figure, Any]:
+    if ax is not None:
+        return ax.figure, ax
+    if fig is None:
+        fig = Figure(figsize=size, layout="constrained")
+        FigureCanvasAgg(fig)
+    return fig, fig.add_subplot()
+
+
+def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None = None,
+                           ax: Any = None) -> tuple[Figure, Any]:
+    """Fig. 6: extra step ratio per episode (x) for each budget (side by side boxes).
+
+    ``rows``: episode rows (episodes.csv columns); only those of ``world`` are drawn.
+    The paper's median is marked where the world is one of the paper's.
+    """
+    fig, ax = _axes(fig, ax, (7.0, 4.2))
+    rows = [r for r in rows if r["world"] == world]
+    budgets = sorted({int(r["budget"]) for r in rows})
+    episodes = sorted({int(r["episode"]) for r in rows})
+    width = 0.8 / max(len(budgets), 1)
+    for b, budget in enumerate(budgets):
+        offset = (b - (len(budgets) - 1) / 2) * width
+        data = [[r["extra_step_ratio"] for r in rows
+                 if int(r["budget"]) == budget and int(r["episode"]) == e] for e in episodes]
+        color = BUDGET_COLORS[b % len(BUDGET_COLORS)]
+        ax.boxplot(data, positions=[e + offset for e in episodes], widths=width * 0.85,
+                   patch_artist=True, manage_ticks=False,
+                   boxprops={"facecolor": color, "alpha": 0.55, "edgecolor": color},
+                   medianprops={"color": "black", "linewidth": 1.5},
+                   flierprops={"marker": ".", "markersize": 3, "markeredgecolor": color})
+        ax.plot([], [], "s", color=color, alpha=0.55, markersize=10,
+                label=f"RB = {format_budget(budget)}")
+        paper = [(e + offset, paper_value(world, e, budget)) for e in episodes]
+        paper = [(x, v) for x, v in paper if v is not None]
+        if paper:
+            ax.plot(*zip(*paper, strict=True), "kx", markersize=8, markeredgewidth=2,
+                    label="paper's median" if b == 0 else None)
+    ax.set_yscale("symlog", linthresh=1.0, linscale=0.6)
+    ax.set_ylim(bottom=0)
+    ax.set_xticks(episodes, [f"episode {e}\n(start {e})" for e in episodes])
+    ax.set_ylabel("extra step ratio  A/M - 1")
+    trials = len({(r["budget"], r["trial"]) for r in rows}) // max(len(budgets), 1)
+    name = f"{world} ({PAPER_ALIASES[world]})" if world in PAPER_ALIASES else world
+    ax.set_title(f"{name}: extra step ratio per episode, {trials} trials per budget")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper right", fontsize=9)
+    return fig, ax
+
+
+def _mark_starts_and_goal(world, ax: Any) -> None:
+    for k, (x, y) in enumerate(world.starts):
+        ax.plot(x, y, "o", color=EPISODE_COLORS[k % 4], markersize=7, markeredgecolor="black")
+        ax.annotate(str(k + 1), (x, y), xytext=(4, 4), textcoords="offset points",
+                    fontsize=10, fontweight="bold")
+    ax.add_patch(_circle(world.goal, world.goal_radius))
+
+
+def _circle(xy, radius):
+    from matplotlib.patches import Circle
+    return Circle(tuple(xy), radius, facecolor="gold", edgecolor="black", zorder=5)
+
+
+def plot_optimal_paths(world, paths: Sequence[np.ndarray], fig: Figure | None = None,
+                       ax: Any = None) -> tuple[Figure, Any]:
+    """Fig. 5: the world and the optimal path (K, 2) from each start (metres)."""
+    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    plot_world(world, fig=fig, ax=ax)
+    for k, path in enumerate(paths):
+        ax.plot(path[:, 0], path[:, 1], "-", color=EPISODE_COLORS[k % 4], linewidth=2,
+                label=f"start {k + 1}: M = {len(path) - 1}")
+    _mark_starts_and_goal(world, ax)
+    ax.set_title(f"{world.name}: optimal paths")
+    ax.legend(loc="lower center", fontsize=8, ncols=2, bbox_to_anchor=(0.5, 1.06))
+    return fig, ax
+
+
+def plot_trajectories(trial: Any, world, fig: Figure | None = None,
+                      ax: Any = None) -> tuple[Figure, Any]:
+    """Fig. 7: the true trajectories of the four episodes of one ``TrialResult``."""
+    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    plot_world(world, fig=fig, ax=ax)
+    for k, ep in enumerate(trial.episodes):
+        ax.plot(ep.true_xy[:, 0], ep.true_xy[:, 1], "-", color=EPISODE_COLORS[k % 4],
+                linewidth=1.0, alpha=0.8,
+                label=f"ep {ep.episode}: {ep.actions} actions{' (capped)' if ep.capped else ''}")
+    _mark_starts_and_goal(world, ax)
+    ax.set_title(f"{world.name}, RB = {format_budget(trial.budget)}, trial {trial.trial}")
+    ax.legend(loc="lower center", fontsize=8, ncols=2, bbox_to_anchor=(0.5, 1.06))
+    return fig, ax
+
+
+def plot_strongest_connections(world, centres: np.ndarray, snapshot: dict,
+                               threshold: float = 1e-4, fig: Figure | None = None,
+                               ax: Any = None) -> tuple[Figure, Any]:
+    """Each place cell's strongest outgoing path-matrix connection, as an arrow from its
+    centre toward the connected cell's centre (only connections above ``threshold``)."""
+    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    plot_world(world, fig=fig, ax=ax)
+    strongest = np.asarray(snapshot["strongest"])
+    strength = np.asarray(snapshot["strength"], dtype=float)
+    keep = (strongest >= 0) & (strength > threshold)
+    src = centres[keep]
+    dst = centres[strongest[keep]]
+    if len(src):
+        arrows = ax.quiver(src[:, 0], src[:, 1], dst[:, 0] - src[:, 0], dst[:, 1] - src[:, 1],
+                           strength[keep], angles="xy", scale_units="xy", scale=1.0,
+                           cmap="viridis", width=0.006, headwidth=3.5, zorder=4)
+        fig.colorbar(arrows, ax=ax, label="connection strength", shrink=0.8)
+    _mark_starts_and_goal(world, ax)
+    ax.set_title(f"strongest connections ({int(keep.sum())} cells)", fontsize=10)
+    return fig, ax
+
+
+def plot_value_map(world, centres: np.ndarray, value: np.ndarray, fig: Figure | None = None,
+                   ax: Any = None) -> tuple[Figure, Any]:
+    """The critic's weights V_i drawn at the place-cell centres (interpolated between)."""
+    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    mesh = ax.tripcolor(centres[:, 0], centres[:, 1], np.asarray(value, dtype=float),
+                        shading="gouraud", cmap="magma", vmin=0.0)
+    fig.colorbar(mesh, ax=ax, label="value V", shrink=0.8)
+    plot_world(world, fig=fig, ax=ax)
+    _mark_starts_and_goal(world, ax)
+    ax.set_title("value map", fontsize=10)
+    return fig, ax
+
+
+def write_figures(store: Any, session: Any, specs: Sequence[Any],
+                  fig_dir: str | Path) -> list[Path]:
+    """Write every figure of a sweep into ``fig_dir``; returns the PNG paths.
+
+    ``store``: the ResultStore; ``session``: the runner's Session (worlds, place cells,
+    optimal paths); ``specs``: the sweep's TrialSpecs. Per world: Fig. 5, Fig. 6, Fig. 7
+    (the first trial of each budget) and the path matrix / value map after episode 1.
+    """
+    from pcnav.sim.planner import optimal_path
+
+    fig_dir = Path(fig_dir)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    cfg = session.cfg
+    written = []
+
+    def save(fig: Figure, name: str) -> None:
+        path = fig_dir / name
+        fig.savefig(path, dpi=110)
+        written.append(path)
+
+    paths_by_world = dict.fromkeys(s.world_path for s in specs)
+    for world_path in paths_by_world:
+        world = session.world(world_path)
+        mine = [s for s in specs if s.world_path == world_path]
+        budgets = sorted({s.budget for s in mine})
+        first = {b: min(s.trial for s in mine if s.budget == b) for b in budgets}
+
+        paths = [optimal_path(world, xy, session.footprint, cfg.robot.step) for xy in world.starts]
+        save(plot_optimal_paths(world, paths)[0], f"{world.name}_fig5_optimal_paths.png")
+
+        rows = store.episode_rows([s.key for s in mine])
+        save(plot_extra_step_ratios(rows, world.name)[0],
+             f"{world.name}_fig6_extra_step_ratio.png")
+
+        trials = [store.load_trial(world.name, b, first[b]) for b in budgets]
+        fig = Figure(figsize=(4.0 * len(budgets), 5.2), layout="constrained")
+        FigureCanvasAgg(fig)
+        for trial, ax in zip(trials, np.atleast_1d(fig.subplots(1, len(budgets))), strict=True):
+            plot_trajectories(trial, world, fig=fig, ax=ax)
+        save(fig, f"{world.name}_fig7_trajectories.png")
+
+        centres = session.cells(world_path).centres
+        fig = Figure(figsize=(8.5, 4.6 * len(budgets)), layout="constrained")
+        FigureCanvasAgg(fig)
+        grid = np.atleast_2d(fig.subplots(len(budgets), 2))
+        for trial, (ax_c, ax_v) in zip(trials, grid, strict=True):
+            plot_strongest_connections(world, centres, trial.snapshot, cfg.replay.threshold,
+                                       fig=fig, ax=ax_c)
+            plot_value_map(world, centres, trial.snapshot["value"], fig=fig, ax=ax_v)
+            label = f"RB = {format_budget(trial.budget)}, trial {trial.trial}, after episode 1"
+            ax_c.set_title(f"{label}\n{ax_c.get_title()}", fontsize=10)
+            ax_v.set_title(f"{label}\n{ax_v.get_title()}", fontsize=10)
+        save(fig, f"{world.name}_path_matrix_value.png")
+    return written
