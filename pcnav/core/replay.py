@@ -65,15 +65,17 @@ class ReplayTables(NamedTuple):
     """Everything the event loop reads, built once per replay phase.
 
     row_ptr (N + 1,): row i's replayable targets are targets[row_ptr[i]:row_ptr[i+1]]
-    (c_ij > T), with cdf the cumulative draw probabilities (the last of each row is
-    exactly 1.0) and actions the action of each pair. goal_cell (N,) bool: the goal
+    (c_ij > T); keep and alias, the row's alias table for drawing j with probability
+    exp(c_ij) / sum_k exp(c_ik) (one uniform: its integer part picks a slot, its
+    fraction decides keep or alias); actions, the action of each pair. goal_cell (N,) bool: the goal
     lies in the cell's field. act_ptr, act_idx, act_p: the normalised activations
     at each cell centre (CSR). startable (S,) int64: cells a sequence can start at.
     """
 
     row_ptr: np.ndarray
     targets: np.ndarray
-    cdf: np.ndarray
+    keep: np.ndarray
+    alias: np.ndarray
     actions: np.ndarray
     goal_cell: np.ndarray
     act_ptr: np.ndarray
@@ -98,20 +100,39 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal,
     if len(c):
         row_max = np.repeat(np.maximum.reduceat(c, row_ptr[:-1][nonempty]), counts[nonempty])
     weights = np.exp(c - row_max)
-    cdf = np.empty(len(c))
-    for i in np.flatnonzero(counts):
+    keep = np.ones(len(c))
+    alias = np.arange(len(c), dtype=np.int64)
+    for i in np.flatnonzero(nonempty):
         lo, hi = row_ptr[i], row_ptr[i + 1]
-        cumulative = np.cumsum(weights[lo:hi])
-        cdf[lo:hi] = cumulative / cumulative[-1]
-        cdf[hi - 1] = 1.0
+        keep[lo:hi], alias[lo:hi] = _alias_table(weights[lo:hi])
+        alias[lo:hi] += lo
     d = cells.centres[targets] - cells.centres[rows]
     actions = (np.rint(np.arctan2(d[:, 1], d[:, 0]) / (np.pi / 4)).astype(np.int64)
                % N_ACTIONS)
     goal_cell = cells.fields_containing(goal)
     startable = np.flatnonzero((counts > 0) & ~goal_cell).astype(np.int64)
     centre = cells.centre_activations()
-    return ReplayTables(row_ptr, targets.astype(np.int64), cdf, actions, goal_cell,
+    return ReplayTables(row_ptr, targets.astype(np.int64), keep, alias, actions, goal_cell,
                         centre.indptr, centre.indices, centre.normalised, startable)
+
+
+def _alias_table(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Walker's alias table (Vose's construction) for drawing k with probability
+    weights[k] / sum(weights): draw a slot k uniformly, keep it with probability
+    keep[k], else take alias[k]. Returns keep (L,) and alias (L,) int64."""
+    n = len(weights)
+    scaled = weights * (n / weights.sum())
+    keep = np.ones(n)
+    alias = np.arange(n, dtype=np.int64)
+    small = [k for k in range(n) if scaled[k] < 1.0]
+    large = [k for k in range(n) if scaled[k] >= 1.0]
+    while small and large:
+        k, big = small.pop(), large[-1]
+        keep[k], alias[k] = scaled[k], big
+        scaled[big] -= 1.0 - scaled[k]
+        if scaled[big] < 1.0:
+            small.append(large.pop())
+    return keep, alias  # slots left in either list keep themselves (rounding leftovers)
 
 
 def seed_state(seed: int) -> np.ndarray:
@@ -150,7 +171,7 @@ def _next_uniform(s):
 
 
 @numba.njit(cache=True)
-def _replay_kernel(row_ptr, targets, cdf, actions, goal_cell, act_ptr, act_idx, act_p,
+def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
                    startable, V, Q, gamma, alpha_v, alpha_q, policy_gradient, budget,
                    max_length, state, ends):
     """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
@@ -170,10 +191,11 @@ def _replay_kernel(row_ptr, targets, cdf, actions, goal_cell, act_ptr, act_idx, 
             if lo == hi:
                 ends[_DEAD_END] += 1
                 break
-            u = _next_uniform(state)
-            m = lo
-            while m < hi - 1 and u >= cdf[m]:
-                m += 1
+            x = _next_uniform(state) * (hi - lo)
+            slot = min(int(x), hi - lo - 1)
+            m = lo + slot
+            if x - slot >= keep[m]:
+                m = alias[m]
             j = targets[m]
             if in_sequence[j] == sequences:
                 ends[_LOOP] += 1
@@ -280,8 +302,8 @@ def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, st
 # ------------------------------------------------------ plain-Python reference
 def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
-    row_ptr, targets, cdf, actions = (t.tolist() for t in tables[:4])
-    goal_cell, act_ptr, act_idx, act_p, startable = (t.tolist() for t in tables[4:])
+    (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
+     startable) = (t.tolist() for t in tables)
     V, Q = ac.V.tolist(), ac.Q.tolist()
     lc = ac.cfg
     gamma, alpha_v, alpha_q = float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q)
@@ -312,10 +334,11 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
             if lo == hi:
                 ends[_DEAD_END] += 1
                 break
-            u = uniform()
-            m = lo
-            while m < hi - 1 and u >= cdf[m]:
-                m += 1
+            x = uniform() * (hi - lo)
+            slot = min(int(x), hi - lo - 1)
+            m = lo + slot
+            if x - slot >= keep[m]:
+                m = alias[m]
             j = targets[m]
             if in_sequence[j] == sequences:
                 ends[_LOOP] += 1

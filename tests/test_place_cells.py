@@ -1,0 +1,125 @@
+"""Place cells (MODEL.md section 2): layouts, activations, the centre table."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pcnav.config import PlaceCellConfig, WorldConfig
+from pcnav.core.place_cells import PlaceCellError, PlaceCells
+from pcnav.errors import PcnavError
+
+ARENA = WorldConfig().arena
+SCS = Path(__file__).resolve().parents[2] / "shared/reference/scs"
+
+
+@pytest.fixture(scope="module")
+def uniform():
+    return PlaceCells.uniform(PlaceCellConfig(), ARENA)
+
+
+def brute_force(cells, xy):
+    d2 = ((cells.centres - xy) ** 2).sum(axis=1)
+    raw = np.where(d2 < cells.radii ** 2, cells.alpha ** (d2 / cells.radii ** 2), 0.0)
+    return raw
+
+
+def test_uniform_layout_is_the_20_by_28_grid(uniform):
+    assert uniform.centres.shape == (560, 2) and len(uniform) == 560
+    np.testing.assert_array_equal(uniform.centres[:20, 0], np.linspace(-1.1, 1.1, 20))
+    np.testing.assert_array_equal(uniform.centres[::20, 1], np.linspace(-1.5, 1.5, 28))
+    assert (uniform.radii == 0.16).all() and uniform.alpha == 0.001
+
+
+def test_activation_is_one_at_centre_alpha_at_border_zero_outside(uniform):
+    centre = uniform.centres[250]
+    idx, raw, _ = uniform.activations(centre)
+    assert raw[idx == 250][0] == 1.0
+    east = np.array([1.0, 0.0])
+    idx, raw, _ = uniform.activations(centre + 0.16 * (1 - 1e-9) * east)
+    assert raw[idx == 250][0] == pytest.approx(0.001, rel=1e-6)
+    for d in (0.16, 0.17):
+        idx, _, _ = uniform.activations(centre + d * east)
+        assert 250 not in idx
+
+
+def test_normalised_activations_sum_to_one(uniform):
+    for xy in ([0.0, 0.0], [-1.1, -1.5], [0.33, -0.71]):
+        _, raw, p = uniform.activations(xy)
+        assert p.sum() == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose(p, raw / raw.sum())
+
+
+@pytest.mark.parametrize("mixed", [False, True])
+def test_sparse_activations_equal_brute_force(uniform, mixed):
+    rng = np.random.default_rng(7)
+    cells = uniform
+    if mixed:  # several radii mixed, and a layout that is not a grid
+        cells = PlaceCells(rng.uniform([-1.1, -1.5], [1.1, 1.5], (300, 2)),
+                           rng.choice([0.08, 0.16, 0.3], 300), 0.001)
+    for xy in rng.uniform([-1.2, -1.6], [1.2, 1.6], (1000, 2)):
+        idx, raw, p = cells.activations(xy)
+        assert idx.dtype == np.int64 and (np.diff(idx) > 0).all()
+        expected = brute_force(cells, xy)
+        np.testing.assert_array_equal(idx, np.flatnonzero(expected))
+        np.testing.assert_allclose(raw, expected[idx], rtol=0, atol=1e-12)
+        if len(idx):
+            np.testing.assert_allclose(p, expected[idx] / expected.sum(), rtol=0, atol=1e-12)
+
+
+def test_no_active_cell_gives_empty_arrays(uniform):
+    for xy in ([5.0, 5.0], [-1.3, 0.0]):
+        idx, raw, p = uniform.activations(xy)
+        assert len(idx) == len(raw) == len(p) == 0 and idx.dtype == np.int64
+
+
+def test_centre_table_matches_activations_at_each_centre(uniform):
+    table = uniform.centre_activations()
+    assert table.indptr.shape == (561,)
+    for i in (0, 19, 250, 559):
+        lo, hi = table.indptr[i], table.indptr[i + 1]
+        idx, raw, p = uniform.activations(uniform.centres[i])
+        assert i in table.indices[lo:hi]
+        np.testing.assert_array_equal(table.indices[lo:hi], idx)
+        np.testing.assert_array_equal(table.raw[lo:hi], raw)
+        np.testing.assert_array_equal(table.normalised[lo:hi], p)
+
+
+def test_csv_layout_and_config(tmp_path):
+    (tmp_path / "cells.csv").write_text("x,y,r\n0,0,0.1\n\n0.05,0,0.2\n")
+    cells = PlaceCells.from_config(PlaceCellConfig(layout="cells.csv"), ARENA, tmp_path)
+    np.testing.assert_array_equal(cells.centres, [[0, 0], [0.05, 0]])
+    np.testing.assert_array_equal(cells.radii, [0.1, 0.2])
+    idx, raw, _ = cells.activations([0.0, 0.0])
+    np.testing.assert_allclose(raw, [1.0, 0.001 ** (0.05 ** 2 / 0.2 ** 2)])
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("", "empty file"),
+    ("a,b,c\n0,0,1\n", ":1: header must be x,y,r"),
+    ("x,y,r\n0,0,0.1\n0,0\n", ":3: expected 3 values"),
+    ("x,y,r\n0,zero,0.1\n", ":2: not a number"),
+    ("x,y,r\n0,0,-0.1\n", ":2: radius must be > 0"),
+    ("x,y,r\n0,nan,0.1\n", ":2: values must be finite"),
+    ("x,y,r\n", "no cells"),
+])
+def test_bad_csv_names_file_line_and_reason(tmp_path, text, reason):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(PlaceCellError, match=reason) as err:
+        PlaceCells.from_csv(path, 0.001)
+    assert str(path) in str(err.value) and isinstance(err.value, PcnavError)
+
+
+def test_missing_csv_and_bad_alpha(tmp_path):
+    with pytest.raises(PcnavError, match="no such place-cell file"):
+        PlaceCells.from_csv(tmp_path / "missing.csv", 0.001)
+    with pytest.raises(PcnavError, match="alpha"):
+        PlaceCells.uniform(PlaceCellConfig(alpha=0.0), ARENA)
+
+
+@pytest.mark.skipif(not (SCS / "u16_20.csv").exists(), reason="reference data absent")
+def test_authors_layout_is_the_uniform_grid(uniform):
+    cells = PlaceCells.from_csv(SCS / "u16_20.csv", 0.001)
+    np.testing.assert_allclose(cells.centres, uniform.centres, atol=1e-12)
+    np.testing.assert_allclose(cells.radii, uniform.radii)
