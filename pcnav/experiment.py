@@ -53,17 +53,15 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
     """Check what the config file cannot check alone; returns a Session with every world
     loaded (and its place cells and optimal actions computed).
 
-    Raises ConfigError / WorldError naming ``source`` or the world file: a budget < 0,
-    a repeated budget or world name, a world file that is missing or does not load.
+    Raises ConfigError / WorldError naming ``source`` or the world file: an empty world
+    or budget list, a repeated budget or world name, a world file that is missing or
+    does not load.
     """
     protocol = cfg.protocol
     if not protocol.worlds:
         raise ConfigError(f"{source}: protocol.worlds: must list at least one world")
     if not protocol.budgets:
         raise ConfigError(f"{source}: protocol.budgets: must list at least one budget")
-    for i, budget in enumerate(protocol.budgets):
-        if budget < 0:
-            raise ConfigError(f"{source}: protocol.budgets[{i}]: must be >= 0, not {budget}")
     if len(set(protocol.budgets)) != len(protocol.budgets):
         raise ConfigError(f"{source}: protocol.budgets: repeated budget in {protocol.budgets}")
     session = Session(cfg)
@@ -251,8 +249,8 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
         backend.close()
     outputs = SweepOutputs(out_dir, out_dir / "results.sqlite", episodes_csv, table_md,
                            table_csv, pngs, ran=len(todo), stored=len(specs) - len(todo))
-    print(f"results: {outputs.database}\nepisodes: {episodes_csv}\ntable: {table_md} "
-          f"({table_csv.name})", file=stdout)
+    print(f"results: {outputs.database}\nepisodes: {episodes_csv}\n"
+          f"tables: {table_md}, {table_csv}", file=stdout)
     if pngs:
         print(f"figures: {out_dir / 'figures'} ({len(pngs)} PNG)", file=stdout)
     return outputs

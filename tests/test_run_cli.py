@@ -66,7 +66,7 @@ BAD_WORLD = "name = 'bad'\narena = [-0.5, 0.5, -0.5, 0.5]\ngoal = [0.2, 0.3]\n" 
                                                                "integer"),
     (TINY_CONFIG.replace("tiny.toml", "missing.toml"), [], "missing.toml: no such file"),
     (TINY_CONFIG.replace("tiny.toml", "bad.toml"), [], "bad.toml: start 1"),
-    (TINY_CONFIG, ["--budget", "-5"], "protocol.budgets[0]: must be >= 0, not -5"),
+    (TINY_CONFIG, ["--budget", "-5"], "protocol.budgets: must be >= 0, not -5"),
     (TINY_CONFIG, ["--budget", "lots"], "--budget 'lots': not a number"),
     (TINY_CONFIG, ["--trials", "0"], "protocol.trials: must be >= 1, not 0"),
     (TINY_CONFIG, ["--motion", "flying"], "robot.motion: must be one of"),
@@ -74,6 +74,7 @@ BAD_WORLD = "name = 'bad'\narena = [-0.5, 0.5, -0.5, 0.5]\ngoal = [0.2, 0.3]\n" 
     (TINY_CONFIG, ["--set", "nonsense"], "--set 'nonsense': expected section.key=value"),
     (TINY_CONFIG, ["--set", "learning.nope=1"], "learning.nope: unknown key"),
     (TINY_CONFIG, ["--workers", "0"], "--workers 0: must be >= 1"),
+    (TINY_CONFIG, ["--budget", "0", "--budget", "0"], "protocol.budgets: repeated budget"),
     (TINY_CONFIG, ["--world", "nowhere.xml"], "nowhere.xml: no such file"),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, config_text, flags,

@@ -1,6 +1,7 @@
 """Sweeps through the real ``pcnav run``: determinism across workers and Dask, resume
 after SIGKILL, growing a sweep, refusing a different config."""
 
+import contextlib
 import os
 import signal
 import sqlite3
@@ -57,13 +58,15 @@ def test_two_workers_and_dask_give_the_same_episodes(reference, tmp_path):
 
 
 def test_a_sweep_killed_with_sigkill_resumes_to_the_same_results(reference, tmp_path):
-    config, out = reference
-    killed = tmp_path / "killed"
+    config, _ = reference
+    trials = ["--trials", "12"]  # 24 trials: the sweep outlives its first commit
+    uninterrupted, killed = tmp_path / "uninterrupted", tmp_path / "killed"
+    assert _run(config, uninterrupted, "--workers", "1", *trials) == 0
     database = killed / "results.sqlite"
     process = subprocess.Popen(
         [sys.executable, "-m", "pcnav", "run", str(config), "--out", str(killed), "--workers",
-         "1", "--no-progress", "--no-figures"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+         "2", "--no-progress", "--no-figures", *trials],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     stored, deadline = 0, time.monotonic() + 120
     try:
         while stored == 0 and process.poll() is None and time.monotonic() < deadline:
@@ -74,16 +77,19 @@ def test_a_sweep_killed_with_sigkill_resumes_to_the_same_results(reference, tmp_
             except sqlite3.OperationalError:  # not created yet, or mid-write
                 pass
     finally:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)  # the sweep and its worker processes
+        _, err = process.communicate()
+    assert process.returncode == -signal.SIGKILL, err.decode()
     with sqlite3.connect(database) as db:
         stored = db.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
         per_trial = db.execute("SELECT COUNT(*) FROM episodes GROUP BY world, budget, trial")
         assert {n for (n,) in per_trial} == {4}  # only whole trials
-    assert 1 <= stored < TOTAL, "the sweep ended before it could be killed"
+    assert 1 <= stored < 24
     assert not (killed / "episodes.csv").exists()
-    assert _run(config, killed, "--workers", "1") == 0
-    assert without_seconds(killed / "episodes.csv") == without_seconds(out / "episodes.csv")
+    assert _run(config, killed, "--workers", "1", *trials) == 0
+    assert without_seconds(killed / "episodes.csv") == \
+        without_seconds(uninterrupted / "episodes.csv")
 
 
 def test_rerunning_skips_stored_trials_and_a_sweep_can_grow(reference, tmp_path, capsys):
