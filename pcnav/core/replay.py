@@ -300,6 +300,20 @@ def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, st
 
 
 # ------------------------------------------------------ plain-Python reference
+def xoshiro_next(s: list[int]) -> int:
+    """xoshiro256** on a list of 4 Python ints, advanced in place: the next 64-bit output."""
+    x = (s[1] * 5) & _MASK64
+    result = ((((x << 7) | (x >> 57)) & _MASK64) * 9) & _MASK64
+    t = (s[1] << 17) & _MASK64
+    s[2] ^= s[0]
+    s[3] ^= s[1]
+    s[1] ^= s[2]
+    s[0] ^= s[3]
+    s[2] ^= t
+    s[3] = ((s[3] << 45) | (s[3] >> 19)) & _MASK64
+    return result
+
+
 def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
     (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
@@ -311,16 +325,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
     s = [int(x) for x in state]
 
     def uniform() -> float:
-        result = ((((s[1] * 5) & _MASK64) << 7 | ((s[1] * 5) & _MASK64) >> 57) & _MASK64) * 9
-        result &= _MASK64
-        t = (s[1] << 17) & _MASK64
-        s[2] ^= s[0]
-        s[3] ^= s[1]
-        s[1] ^= s[2]
-        s[0] ^= s[3]
-        s[2] ^= t
-        s[3] = ((s[3] << 45) | (s[3] >> 19)) & _MASK64
-        return (result >> 11) * _TWO_M53
+        return (xoshiro_next(s) >> 11) * _TWO_M53
 
     n_start = len(startable)
     in_sequence = [-1] * len(V)

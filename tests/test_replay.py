@@ -1,0 +1,268 @@
+"""Replay (MODEL.md section 5): events, end rules, learning, determinism, kernel == reference.
+
+Most tests use *isolated* cells: centres 0.1 m apart with radius 0.04 m, visited by
+0.1 m steps from centre to centre. Only one cell is active at each centre (P = 1),
+and a step i -> j gives c_ij = atan(1/2) > 0 and c_ji = -atan(1/2), so every
+expectation can be computed by hand.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from pcnav.config import LearningConfig, PlaceCellConfig, ReplayConfig
+from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.place_cells import PlaceCells
+from pcnav.core.replay import (
+    _alias_table,
+    _next_uniform,
+    replay,
+    replay_reference,
+    replay_tables,
+    seed_state,
+    xoshiro_next,
+)
+
+FAR = np.array([10.0, 10.0])  # a goal outside every field
+RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
+BOUNDARY = np.array([[-1.1, -1.5, 1.1, -1.5], [1.1, -1.5, 1.1, 1.5],
+                     [1.1, 1.5, -1.1, 1.5], [-1.1, 1.5, -1.1, -1.5]])
+
+
+def walk(cells, matrix, points):
+    previous = cells.activations(points[0])
+    for xy in points[1:]:
+        current = cells.activations(xy)
+        matrix.update(previous[0], previous[1], current[0], current[1])
+        previous = current
+
+
+def isolated(centres, path):
+    """Isolated cells at ``centres`` and a path matrix from visiting them in ``path`` order."""
+    cells = PlaceCells(centres, np.full(len(centres), 0.04), 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
+    walk(cells, matrix, cells.centres[path])
+    return cells, matrix
+
+
+def run(cells, matrix, goal, budget, seed=0, learning=None, **replay_cfg):
+    ac = ActorCritic(len(cells), learning or LearningConfig())
+    stats = replay(matrix, cells, ac, goal, budget, ReplayConfig(**replay_cfg), seed)
+    return ac, stats
+
+
+def test_prng_matches_hand_computed_xoshiro_and_splitmix_outputs():
+    # splitmix64 from 0: first output 0xE220A8397B1DCDAF (the published test value).
+    assert int(seed_state(0)[0]) == 0xE220A8397B1DCDAF
+    # xoshiro256** from state (1, 2, 3, 4): rotl(2 * 5, 7) * 9 = 11520, then the state is
+    # (7, 0, 262146, rotl(6, 45)) and the next output rotl(0 * 5, 7) * 9 = 0.
+    python_state = [1, 2, 3, 4]
+    assert [xoshiro_next(python_state) for _ in range(2)] == [11520, 0]
+    kernel_state = np.array([1, 2, 3, 4], dtype=np.uint64)
+    assert [_next_uniform(kernel_state) for _ in range(2)] == [(11520 >> 11) * 2.0 ** -53, 0.0]
+    assert kernel_state.tolist() == python_state
+    with pytest.raises(ValueError):
+        seed_state(-1)
+
+
+def test_one_event_sequences_hand_computed():
+    cells, matrix = isolated([[0.0, 0.0], [0.1, 0.0]], [0, 1])
+    assert matrix.to_csr()[0, 1] == pytest.approx(math.atan(0.5))
+    ac, stats = run(cells, matrix, cells.centres[1], 5)
+    # Each sequence: one event 0 -> 1 (east), terminal, r = 1: V_0 <- V_0 + 0.4 (1 - V_0).
+    assert stats.events == 5 and stats.sequences == 5 and stats.mean_sequence_length == 1.0
+    assert stats.ends == {"goal": 5, "loop": 0, "dead_end": 0, "length": 0, "budget": 0}
+    assert ac.V[0] == pytest.approx(1 - 0.6 ** 5)
+    assert ac.Q[0, 0] == pytest.approx(1 - 0.6 ** 5)
+    assert ac.V[1] == 0 and (ac.Q[:, 1:] == 0).all()
+
+
+def test_sequences_end_at_the_goal():
+    cells, matrix = isolated([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.3, 0.0]], [0, 1, 2, 3])
+    ac, stats = run(cells, matrix, cells.centres[3], 301)
+    assert stats.events == 301
+    assert stats.ends["goal"] >= stats.sequences - 1
+    assert stats.ends["goal"] + stats.ends["budget"] == stats.sequences
+    # The value decays by gamma per step away from the goal, all actions east.
+    assert ac.V[2] > ac.V[1] > ac.V[0] > 0 and ac.V[3] == 0
+    assert (ac.greedy_actions()[:3] == 0).all()
+
+
+def test_sequences_end_at_a_dead_end():
+    cells, matrix = isolated([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0]], [0, 1, 2])
+    _, stats = run(cells, matrix, FAR, 300)
+    assert stats.ends["dead_end"] >= stats.sequences - 1 and stats.ends["goal"] == 0
+    assert stats.ends["dead_end"] + stats.ends["budget"] == stats.sequences
+
+
+def test_loops_end_a_sequence_and_are_neither_counted_nor_learned():
+    cells, matrix = isolated(RING, [0, 1, 2, 3, 0])
+    # gamma = 0 and V = 1 everywhere: every learned event from i does V_i <- 0.6 V_i,
+    # so V_i = 0.6^(number of events learned from i).
+    ac = ActorCritic(4, LearningConfig(gamma=0.0))
+    ac.V[:] = 1.0
+    stats = replay(matrix, cells, ac, FAR, 30, ReplayConfig(), seed=5)
+    # Each sequence visits the 4 cells (3 events) and ends drawing its start again.
+    assert stats.events == 30 and stats.sequences == 10
+    assert stats.ends == {"goal": 0, "loop": 9, "dead_end": 0, "length": 0, "budget": 1}
+    learned = np.log(ac.V) / np.log(0.6)
+    np.testing.assert_allclose(learned, np.round(learned), atol=1e-9)
+    assert np.round(learned).sum() == 30  # 39 if the 9 loop events had been learned
+
+
+def test_sequences_end_after_max_sequence_events():
+    cells, matrix = isolated(RING, [0, 1, 2, 3, 0])
+    _, stats = run(cells, matrix, FAR, 20, max_sequence_events=2)
+    assert stats.sequences == 10 and stats.mean_sequence_length == 2.0
+    assert stats.ends == {"goal": 0, "loop": 0, "dead_end": 0, "length": 9, "budget": 1}
+
+
+def test_budget_counts_events():
+    cells, matrix = isolated(RING, [0, 1, 2, 3, 0])
+    _, stats = run(cells, matrix, FAR, 7)
+    assert stats.events == 7 and stats.sequences == 3
+    assert stats.ends == {"goal": 0, "loop": 2, "dead_end": 0, "length": 0, "budget": 1}
+    _, none = run(cells, matrix, FAR, 0)
+    assert none.events == none.sequences == 0
+
+
+def test_no_startable_cell_returns_at_once():
+    cells, matrix = isolated([[0.0, 0.0], [0.1, 0.0]], [0])  # no step: empty path matrix
+    ac, stats = run(cells, matrix, FAR, 10**9)
+    assert stats.events == stats.sequences == 0 and sum(stats.ends.values()) == 0
+    cells, matrix = isolated([[0.0, 0.0], [0.1, 0.0]], [0, 1])
+    _, stats = run(cells, matrix, cells.centres[0], 10**9)  # the only row is the goal cell's
+    assert stats.events == 0 and (ac.V == 0).all()
+
+
+def set_strength(matrix, i, j, value):
+    lo, hi = matrix.indptr[i], matrix.indptr[i + 1]
+    matrix.values[lo + int(np.flatnonzero(matrix.indices[lo:hi] == j)[0])] = value
+
+
+def test_action_is_the_heading_closest_to_the_displacement():
+    angles = np.radians([0, 20, 25, 45, 90, 135, 180, 200, 250, 315, 340])
+    centres = np.vstack([[0.0, 0.0], 0.1 * np.stack([np.cos(angles), np.sin(angles)], axis=1)])
+    cells = PlaceCells(centres, np.full(len(centres), 0.04), 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
+    for j in range(1, len(centres)):
+        set_strength(matrix, 0, j, 1.0)
+    tables = replay_tables(matrix, cells, FAR, 1e-4)
+    lo, hi = tables.row_ptr[0], tables.row_ptr[1]
+    assert tables.targets[lo:hi].tolist() == list(range(1, len(centres)))
+    assert tables.actions[lo:hi].tolist() == [0, 0, 1, 1, 2, 3, 4, 4, 6, 7, 0]
+
+
+def test_alias_tables_give_the_softmax_probabilities():
+    weights = np.exp(np.array([0.3, 1.2, 0.0001, 2.5, 0.7]))
+    keep, alias = _alias_table(weights)
+    implied = keep.copy()
+    np.add.at(implied, alias, 1.0 - keep)
+    np.testing.assert_allclose(implied / len(weights), weights / weights.sum(), atol=1e-12)
+
+
+def test_targets_are_drawn_with_softmax_probabilities():
+    # Cell 0 with targets east, north, west at c = 0, ln 2, ln 3: probabilities 1/6, 2/6, 3/6.
+    cells = PlaceCells([[0, 0], [0.1, 0], [0, 0.1], [-0.1, 0]], np.full(4, 0.04), 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
+    for j, c in ((1, 1e-3), (2, 1e-3 + math.log(2)), (3, 1e-3 + math.log(3))):
+        set_strength(matrix, 0, j, c)
+    # V_target = 1, gamma = 1, alpha_V = 0: every event from 0 has delta = 1, so
+    # Q_0a / alpha_Q counts the draws of each action.
+    ac = ActorCritic(4, LearningConfig(gamma=1.0, alpha_v=0.0, alpha_q=1e-6))
+    ac.V[1:] = 1.0
+    replay(matrix, cells, ac, FAR, 60_000, ReplayConfig(), seed=11)
+    counts = ac.Q[0, [0, 2, 4]] / 1e-6
+    np.testing.assert_allclose(counts, [10_000, 20_000, 30_000], rtol=0.03)
+
+
+@pytest.fixture(scope="module")
+def scripted():
+    """The uniform grid and a path matrix from a scripted L-shaped path to the goal."""
+    cells = PlaceCells.uniform(PlaceCellConfig(), (-1.1, 1.1, -1.5, 1.5))
+    matrix = PathMatrix(cells, BOUNDARY)
+    centre = lambda col, row: cells.centres[row * 20 + col]  # noqa: E731
+    corner, goal = centre(2, 20), centre(15, 20)
+    legs = [np.linspace(centre(2, 2), corner, 27), np.linspace(corner, goal, 20)[1:]]
+    walk(cells, matrix, np.vstack(legs))  # steps of 0.074 m and 0.079 m
+    return cells, matrix, goal
+
+
+def test_scripted_path_sequences_reach_the_goal_and_greedy_actions_follow_it(scripted):
+    cells, matrix, goal = scripted
+    ac, stats = run(cells, matrix, goal, 100_000)
+    assert stats.ends["goal"] == stats.sequences - stats.ends["budget"]
+    greedy = ac.greedy_actions()
+    in_goal = cells.fields_containing(goal)
+    vertical = [row * 20 + 2 for row in range(2, 20)]
+    horizontal = [20 * 20 + col for col in range(2, 15) if not in_goal[20 * 20 + col]]
+    assert set(greedy[vertical]) <= {1, 2, 3}  # north, or 45 degrees either side
+    assert set(greedy[horizontal]) <= {7, 0, 1}  # east, or 45 degrees either side
+    assert (greedy[vertical] == 2).mean() > 0.5 and (greedy[horizontal] == 0).mean() > 0.5
+
+
+def test_same_seed_same_weights_other_seed_other_weights(scripted):
+    cells, matrix, goal = scripted
+    a, _ = run(cells, matrix, goal, 5_000, seed=3)
+    b, _ = run(cells, matrix, goal, 5_000, seed=3)
+    c, _ = run(cells, matrix, goal, 5_000, seed=4)
+    assert np.array_equal(a.V, b.V) and np.array_equal(a.Q, b.Q)
+    assert not np.array_equal(a.V, c.V) and not np.array_equal(a.Q, c.Q)
+
+
+@pytest.fixture(scope="module")
+def random_walk():
+    """A path matrix from a 2,000-step random walk on the uniform grid (0.08 m steps), a goal."""
+    cells = PlaceCells.uniform(PlaceCellConfig(), (-1.1, 1.1, -1.5, 1.5))
+    matrix = PathMatrix(cells, np.vstack([BOUNDARY, [[-0.5, 0.0, 0.5, 0.0]]]))
+    rng = np.random.default_rng(0)
+    xy, points = np.zeros(2), []
+    while len(points) < 2000:
+        step = 0.08 * np.array([math.cos(a := rng.integers(8) * math.pi / 4), math.sin(a)])
+        if (np.abs(xy + step) < [1.0, 1.4]).all():
+            xy = xy + step
+            points.append(xy)
+    walk(cells, matrix, np.array(points))
+    return cells, matrix, points[1000]  # a goal on the walk
+
+
+@pytest.mark.parametrize("rule", ["td", "policy-gradient"])
+def test_kernel_equals_reference_exactly(random_walk, rule):
+    cells, matrix, goal = random_walk
+    learning = LearningConfig(actor_rule=rule)
+    results = []
+    for fn in (replay, replay_reference):
+        ac = ActorCritic(len(cells), learning)
+        ac.V[:] = np.linspace(0, 0.5, len(cells))  # so that learning happens from the start
+        stats = fn(matrix, cells, ac, goal, 20_000, ReplayConfig(), 9)
+        results.append((ac, stats))
+    (ka, ks), (ra, rs) = results
+    assert ks.events == rs.events == 20_000
+    assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends)
+    assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
+    assert ks.ends["loop"] > 0 and ks.ends["goal"] > 0
+
+
+@pytest.mark.parametrize("rule", ["td", "policy-gradient"])
+def test_replay_event_uses_the_online_update(rule):
+    # Two overlapping cells, one step 0 -> 1: the only replayable pair is 0 -> 1.
+    cells = PlaceCells([[0.0, 0.0], [0.1, 0.0]], [0.16, 0.16], 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)))
+    walk(cells, matrix, np.linspace([0.0, 0.0], [0.1, 0.0], 3))
+    learning = LearningConfig(actor_rule=rule)
+    for goal, terminal in ((FAR, False), (np.array([0.2, 0.0]), True)):  # (0.2, 0): field 1 only
+        replayed = ActorCritic(2, learning)
+        online = ActorCritic(2, learning)
+        for ac in (replayed, online):
+            ac.V[:] = [0.2, 0.7]
+            ac.Q[:] = [[0.1, -0.3, 0, 0, 0.5, 0, 0, 0], [0, 0, 0, 0.2, 0, 0, 0, 0]]
+        stats = replay(matrix, cells, replayed, goal, 1, ReplayConfig(), seed=0)
+        assert stats.events == 1
+        centre = cells.centre_activations()
+        s = centre.indices[:2], centre.normalised[:2]  # both cells are active at each centre
+        s_next = centre.indices[2:], centre.normalised[2:]
+        online.update(*s, 0, float(terminal), *s_next, terminal=terminal)
+        np.testing.assert_allclose(replayed.V, online.V, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(replayed.Q, online.Q, rtol=0, atol=1e-14)
