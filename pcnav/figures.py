@@ -21,20 +21,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from pcnav.plots import plot_world
+from pcnav.plots import PATH_COLORS, new_axes, plot_world, save_figure
 from pcnav.report import PAPER_ALIASES, format_budget, paper_value
 
-EPISODE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 BUDGET_COLORS = ("tab:gray", "tab:blue", "tab:orange", "tab:green", "tab:purple")
-
-
-def _axes(fig: Figure | None, ax: Any, size: tuple[float, float]) -> tuple[Figure, Any]:
-    if ax is not None:
-        return ax.figure, ax
-    if fig is None:
-        fig = Figure(figsize=size, layout="constrained")
-        FigureCanvasAgg(fig)
-    return fig, fig.add_subplot()
 
 
 def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None = None,
@@ -44,7 +34,7 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     ``rows``: episode rows (episodes.csv columns); only those of ``world`` are drawn.
     The paper's median is marked where the world is one of the paper's.
     """
-    fig, ax = _axes(fig, ax, (7.0, 4.2))
+    fig, ax = new_axes(fig, ax, (7.0, 4.2))
     rows = [r for r in rows if r["world"] == world]
     budgets = sorted({int(r["budget"]) for r in rows})
     episodes = sorted({int(r["episode"]) for r in rows})
@@ -78,45 +68,27 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     return fig, ax
 
 
-def _mark_starts_and_goal(world, ax: Any) -> None:
-    for k, (x, y) in enumerate(world.starts):
-        ax.plot(x, y, "o", color=EPISODE_COLORS[k % 4], markersize=7, markeredgecolor="black")
-        ax.annotate(str(k + 1), (x, y), xytext=(4, 4), textcoords="offset points",
-                    fontsize=10, fontweight="bold")
-    ax.add_patch(_circle(world.goal, world.goal_radius))
-
-
-def _circle(xy, radius):
-    from matplotlib.patches import Circle
-    return Circle(tuple(xy), radius, facecolor="gold", edgecolor="black", zorder=5)
-
-
 def plot_optimal_paths(world, paths: Sequence[np.ndarray], fig: Figure | None = None,
                        ax: Any = None) -> tuple[Figure, Any]:
     """Fig. 5: the world and the optimal path (K, 2) from each start (metres)."""
-    fig, ax = _axes(fig, ax, (4.0, 5.0))
-    plot_world(world, fig=fig, ax=ax)
-    for k, path in enumerate(paths):
-        ax.plot(path[:, 0], path[:, 1], "-", color=EPISODE_COLORS[k % 4], linewidth=2,
-                label=f"start {k + 1}: M = {len(path) - 1}")
-    _mark_starts_and_goal(world, ax)
-    ax.set_title(f"{world.name}: optimal paths")
-    ax.legend(loc="lower center", fontsize=8, ncols=2, bbox_to_anchor=(0.5, 1.06))
+    fig, ax = new_axes(fig, ax)
+    plot_world(world, fig=fig, ax=ax, paths=list(paths))
+    ax.set_title(f"{world.name}: optimal paths (M actions)")
     return fig, ax
 
 
 def plot_trajectories(trial: Any, world, fig: Figure | None = None,
                       ax: Any = None) -> tuple[Figure, Any]:
     """Fig. 7: the true trajectories of the four episodes of one ``TrialResult``."""
-    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    fig, ax = new_axes(fig, ax)
     plot_world(world, fig=fig, ax=ax)
     for k, ep in enumerate(trial.episodes):
-        ax.plot(ep.true_xy[:, 0], ep.true_xy[:, 1], "-", color=EPISODE_COLORS[k % 4],
+        ax.plot(ep.true_xy[:, 0], ep.true_xy[:, 1], "-", color=PATH_COLORS[k % 4],
                 linewidth=1.0, alpha=0.8,
                 label=f"ep {ep.episode}: {ep.actions} actions{' (capped)' if ep.capped else ''}")
-    _mark_starts_and_goal(world, ax)
     ax.set_title(f"{world.name}, RB = {format_budget(trial.budget)}, trial {trial.trial}")
-    ax.legend(loc="lower center", fontsize=8, ncols=2, bbox_to_anchor=(0.5, 1.06))
+    ax.legend(loc="upper center", fontsize=7, ncols=2, bbox_to_anchor=(0.5, -0.11),
+              frameon=False)
     return fig, ax
 
 
@@ -125,7 +97,7 @@ def plot_strongest_connections(world, centres: np.ndarray, snapshot: dict,
                                ax: Any = None) -> tuple[Figure, Any]:
     """Each place cell's strongest outgoing path-matrix connection, as an arrow from its
     centre toward the connected cell's centre (only connections above ``threshold``)."""
-    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    fig, ax = new_axes(fig, ax)
     plot_world(world, fig=fig, ax=ax)
     strongest = np.asarray(snapshot["strongest"])
     strength = np.asarray(snapshot["strength"], dtype=float)
@@ -137,7 +109,6 @@ def plot_strongest_connections(world, centres: np.ndarray, snapshot: dict,
                            strength[keep], angles="xy", scale_units="xy", scale=1.0,
                            cmap="viridis", width=0.006, headwidth=3.5, zorder=4)
         fig.colorbar(arrows, ax=ax, label="connection strength", shrink=0.8)
-    _mark_starts_and_goal(world, ax)
     ax.set_title(f"strongest connections ({int(keep.sum())} cells)", fontsize=10)
     return fig, ax
 
@@ -145,12 +116,11 @@ def plot_strongest_connections(world, centres: np.ndarray, snapshot: dict,
 def plot_value_map(world, centres: np.ndarray, value: np.ndarray, fig: Figure | None = None,
                    ax: Any = None) -> tuple[Figure, Any]:
     """The critic's weights V_i drawn at the place-cell centres (interpolated between)."""
-    fig, ax = _axes(fig, ax, (4.0, 5.0))
+    fig, ax = new_axes(fig, ax)
     mesh = ax.tripcolor(centres[:, 0], centres[:, 1], np.asarray(value, dtype=float),
-                        shading="gouraud", cmap="magma", vmin=0.0)
+                        shading="gouraud", cmap="YlGnBu", vmin=0.0, zorder=0)
     fig.colorbar(mesh, ax=ax, label="value V", shrink=0.8)
     plot_world(world, fig=fig, ax=ax)
-    _mark_starts_and_goal(world, ax)
     ax.set_title("value map", fontsize=10)
     return fig, ax
 
@@ -171,9 +141,8 @@ def write_figures(store: Any, session: Any, specs: Sequence[Any],
     written = []
 
     def save(fig: Figure, name: str) -> None:
-        path = fig_dir / name
-        fig.savefig(path, dpi=110)
-        written.append(path)
+        save_figure(fig, fig_dir / name, dpi=110)
+        written.append(fig_dir / name)
 
     paths_by_world = dict.fromkeys(s.world_path for s in specs)
     for world_path in paths_by_world:

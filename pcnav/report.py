@@ -38,7 +38,7 @@ def paper_value(world: str, start: int, budget: int) -> float | None:
 
 def _ordered(values: Iterable, order: Sequence | None) -> list:
     values = set(values)
-    first = [v for v in (order or ()) if v in values]
+    first = [v for v in dict.fromkeys(order or ()) if v in values]
     return first + sorted(values - set(first))
 
 

@@ -75,6 +75,7 @@ def test_markdown_puts_ours_beside_the_papers():
     tiny = next(line for line in lines if line.startswith("| tiny:1 |"))
     assert tiny.count("|") == 6  # empty cells for the missing budget, no paper value
     assert lines.index(tiny) < lines.index(row)
+    assert len(lines) == 2 + 2 + 2  # header, rule, one row per world:start, blank, note
 
 
 def test_write_table1_files(tmp_path):
