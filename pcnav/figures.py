@@ -39,6 +39,7 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     budgets = sorted({int(r["budget"]) for r in rows})
     episodes = sorted({int(r["episode"]) for r in rows})
     width = 0.8 / max(len(budgets), 1)
+    with_paper = False
     for b, budget in enumerate(budgets):
         offset = (b - (len(budgets) - 1) / 2) * width
         data = [[r["extra_step_ratio"] for r in rows
@@ -54,8 +55,10 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
         paper = [(e + offset, paper_value(world, e, budget)) for e in episodes]
         paper = [(x, v) for x, v in paper if v is not None]
         if paper:
-            ax.plot(*zip(*paper, strict=True), "kx", markersize=8, markeredgewidth=2,
-                    label="paper's median" if b == 0 else None)
+            ax.plot(*zip(*paper, strict=True), "kx", markersize=8, markeredgewidth=2)
+            with_paper = True
+    if with_paper:
+        ax.plot([], [], "kx", markersize=8, markeredgewidth=2, label="paper's median")
     ax.set_yscale("symlog", linthresh=1.0, linscale=0.6)
     ax.set_ylim(bottom=0)
     ax.set_xticks(episodes, [f"episode {e}\n(start {e})" for e in episodes])
