@@ -170,7 +170,7 @@ def _next_uniform(s):
     return np.float64(result >> np.uint64(11)) * _TWO_M53
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
                    startable, V, Q, gamma, alpha_v, alpha_q, policy_gradient, budget,
                    max_length, state, ends):
