@@ -92,12 +92,43 @@ class RobotConfig:
                           min=0.0)
     footprint_rays: int = param(5, "'body': parallel rays per heading across the footprint",
                                 min=2)
+    # Sensing and the scene (the robot's dimensions and masses live in its URDF, robots/).
+    ray_range: float = param(0.25, "length of the mask's rays; farther walls read as this (m)",
+                             min=0.0)
+    sensor_height: float = param(0.03, "height of the mask's rays above the floor (m)", min=0.0)
+    wall_height: float = param(0.10, "height of the wall boxes in PyBullet (m)", min=0.0)
+    point_radius: float = param(
+        0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
+        min=0.0)
+    # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
+    time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
+    solver_iterations: int = param(10, "PyBullet constraint-solver iterations per step", min=1)
+    wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
+                                min=0.0)
+    max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
+    max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
+                                    min=0.0)
+    max_turn_rate: float = param(8.0, "top turn rate (rad/s)", min=0.0)
+    max_turn_acceleration: float = param(60.0, "turn acceleration and braking limit (rad/s^2)",
+                                         min=0.0)
+    heading_gain: float = param(10.0, "while driving: turn rate per radian of heading error (1/s)",
+                                min=0.0)
+    turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",
+                                  min=0.0)
+    drive_tolerance: float = param(0.0002, "driving ends this close to the odometric step (m)",
+                                   min=0.0)
+    stop_speed: float = param(0.1, "stopped when both wheels turn slower than this (rad/s)",
+                              min=0.0)
+    action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
+                                  min=0.0)
 
 
 @dataclass(frozen=True)
 class ProtocolConfig:
     """Trials, episodes and budgets (MODEL.md section 6)."""
 
+    kind: Literal["trials", "detours"] = param(
+        "trials", "'trials': the paper's protocol (sec. 6); 'detours': the Fig. 4 experiment")
     worlds: list[str] = param(
         ["worlds/M000.toml", "worlds/M104.toml", "worlds/M204.toml"],
         "world files (pcnav TOML or the authors' XML), relative to the config file")

@@ -1,0 +1,296 @@
+"""The robot in the scene: dynamic (URDF, wheels, odometry) or kinematic (exact moves).
+
+Action j (MODEL.md section 8): turn in place to heading theta_j = j pi / 4, drive
+``robot.step``, stop. Both robots answer ``reset``, ``execute``, ``pose`` (what the
+learner sees) and ``true_pose`` (ground truth), poses being (x, y, heading) in
+metres and radians, heading in [-pi, pi].
+
+The dynamic robot is ``robots/pcnav_diffdrive.urdf``: two driven wheels and one
+frictionless caster. Its wheels are velocity-controlled at every physics step
+(``robot.time_step``, 240 Hz), closed loop on its own odometry, which integrates the
+wheel joint angles (dead reckoning); its wheel radius, axle length and body radius
+are read from the URDF. The kinematic robot is a vertical cylinder of the
+footprint's radius (a tiny sphere for the point robot) that jumps exactly
+``robot.step`` along theta_j.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+
+import pcnav
+from pcnav.config import RobotConfig
+from pcnav.errors import ConfigError, PcnavError
+from pcnav.geometry import HEADINGS, Footprint
+from pcnav.sim.scene import (
+    FLOOR_GROUP,
+    ROBOT_GROUP,
+    WALL_GROUP,
+    BulletClient,
+    Scene,
+    pybullet,
+    silenced_stdout,
+    yaw_quaternion,
+)
+
+URDF_NAME = "pcnav_diffdrive.urdf"
+TWO_PI = 2.0 * math.pi
+
+
+def urdf_path() -> Path:
+    """The robot's URDF, in ``robots/`` at the root of pcnav's source tree."""
+    path = Path(pcnav.__file__).resolve().parents[1] / "robots" / URDF_NAME
+    if not path.is_file():
+        raise PcnavError(f"{path}: robot URDF not found (pcnav runs from its source tree: "
+                         f"install it with pip install -e)")
+    return path
+
+
+def urdf_dimensions(path: Path) -> tuple[float, float, float]:
+    """Wheel radius, axle length (distance between the wheel centres) and chassis radius (m)."""
+    robot = ElementTree.parse(path).getroot()
+
+    def collision_radius(link: str) -> float:
+        node = robot.find(f"link[@name={link!r}]/collision/geometry/*")
+        return float(node.get("radius"))
+
+    def joint_xyz(joint: str) -> np.ndarray:
+        return np.array(robot.find(f"joint[@name='{joint}']/origin").get("xyz").split(), float)
+
+    axle = float(np.linalg.norm(joint_xyz("left_wheel_joint") - joint_xyz("right_wheel_joint")))
+    return collision_radius("left_wheel"), axle, collision_radius("chassis")
+
+
+def wrap(angle: float) -> float:
+    """Angle in [-pi, pi] (radians)."""
+    return math.remainder(angle, TWO_PI)
+
+
+def count_contacts(points) -> int:
+    """Contact points that touch or penetrate (Bullet also lists near misses, distance > 0)."""
+    return sum(1 for p in points if p[8] <= 0.0)
+
+
+def _toward(speed: float, goal: float, max_increase: float) -> float:
+    """``goal`` if it is slower than ``speed`` (or reverses it), else at most max_increase more."""
+    if goal * speed <= 0.0 or abs(goal) <= abs(speed):
+        return goal if goal * speed > 0.0 or abs(goal) <= max_increase else math.copysign(
+            max_increase, goal)
+    return math.copysign(min(abs(goal), abs(speed) + max_increase), goal)
+
+
+class Odometry:
+    """Dead reckoning from the wheel joint angles (radians), pose in metres and radians.
+
+    Between two readings, d = R (dphi_L + dphi_R) / 2 along the mid-step heading and
+    dtheta = R (dphi_R - dphi_L) / L, for wheel radius R and axle length L (m).
+    """
+
+    def __init__(self, wheel_radius: float, axle_length: float):
+        self.wheel_radius = wheel_radius
+        self.axle_length = axle_length
+        self.reset(0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def reset(self, x: float, y: float, heading: float, phi_left: float,
+              phi_right: float) -> None:
+        """Start dead reckoning at pose (x, y, heading) with the wheels at these angles."""
+        self.x, self.y, self.heading = x, y, wrap(heading)
+        self._phi_left, self._phi_right = phi_left, phi_right
+
+    def update(self, phi_left: float, phi_right: float) -> None:
+        """Advance the pose by the wheel rotations since the last reading."""
+        dl, dr = phi_left - self._phi_left, phi_right - self._phi_right
+        self._phi_left, self._phi_right = phi_left, phi_right
+        d = 0.5 * self.wheel_radius * (dl + dr)
+        dtheta = self.wheel_radius * (dr - dl) / self.axle_length
+        mid = self.heading + 0.5 * dtheta
+        self.x += d * math.cos(mid)
+        self.y += d * math.sin(mid)
+        self.heading = wrap(self.heading + dtheta)
+
+
+class DynamicRobot:
+    """The URDF robot driven by its wheels; the learner sees its odometry.
+
+    client, scene: the simulator's; robot: the config (speeds, gains, tolerances).
+    Attributes read from the URDF: ``wheel_radius``, ``axle_length``, ``body_radius`` (m).
+    """
+
+    def __init__(self, client: BulletClient, scene: Scene, robot: RobotConfig):
+        self.client, self.scene, self.cfg = client, scene, robot
+        with silenced_stdout():
+            self.body = client.loadURDF(
+                str(urdf_path()), [0, 0, 1],
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER)
+        joints = {client.getJointInfo(self.body, j)[1].decode(): j
+                  for j in range(client.getNumJoints(self.body))}
+        self.wheels = [joints["left_wheel_joint"], joints["right_wheel_joint"]]
+        self.wheel_radius, self.axle_length, self.body_radius = urdf_dimensions(urdf_path())
+        if robot.shape != "body" or robot.body_radius < self.body_radius - 1e-12:
+            raise ConfigError(f"robot: dynamic motion drives the URDF body of radius "
+                              f"{self.body_radius:g} m; it needs shape = 'body' and "
+                              f"body_radius >= {self.body_radius:g}")
+        # The base's pose in PyBullet is its centre of mass; the robot's pose is its axle.
+        self._com = client.getDynamicsInfo(self.body, -1)[3]
+        for link in range(-1, client.getNumJoints(self.body)):
+            client.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0)
+            client.setCollisionFilterGroupMask(self.body, link, ROBOT_GROUP,
+                                               FLOOR_GROUP | WALL_GROUP)
+        self.odometry = Odometry(self.wheel_radius, self.axle_length)
+        self._forces = [robot.wheel_torque] * 2
+        self._max_steps = max(1, round(robot.action_timeout / robot.time_step))
+        self._step = client.stepSimulation
+        self._motors = client.setJointMotorControlArray
+        self._joints = client.getJointStates
+        self._contacts = client.getContactPoints
+        self._base = client.getBasePositionAndOrientation
+        self.reset((0.0, 0.0), 0.0)
+
+    def reset(self, xy, heading: float = 0.0) -> None:
+        """Put the robot at rest at (x, y, heading), its odometry zeroed at that pose."""
+        c, (ox, oy, oz) = self.client, self._com
+        x, y = float(xy[0]), float(xy[1])
+        cos, sin = math.cos(heading), math.sin(heading)
+        com = [x + cos * ox - sin * oy, y + sin * ox + cos * oy, self.wheel_radius + oz]
+        c.resetBasePositionAndOrientation(self.body, com, yaw_quaternion(heading))
+        c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        for j in self.wheels:
+            c.resetJointState(self.body, j, 0.0, 0.0)
+        self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
+                     targetVelocities=[0.0, 0.0], forces=self._forces)
+        self.odometry.reset(x, y, heading, 0.0, 0.0)
+        self._v = self._w = 0.0
+
+    def _physics_step(self, v: float, w: float) -> int:
+        """Command forward speed v (m/s) and turn rate w (rad/s) for one step; wall contacts."""
+        half = 0.5 * w * self.axle_length
+        r = self.wheel_radius
+        self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
+                     targetVelocities=[(v - half) / r, (v + half) / r], forces=self._forces)
+        self._step()
+        left, right = self._joints(self.body, self.wheels)
+        self.odometry.update(left[0], right[0])
+        self._wheel_speeds = (left[1], right[1])
+        return count_contacts(self._contacts(self.body, self.scene.walls))
+
+    def _command(self, v_goal: float, w_goal: float) -> tuple[float, float]:
+        """Speeds that speed up toward the goal within one step's acceleration limit.
+
+        Slowing down follows the goal at once: the goals are braking profiles that
+        already respect the limits, and lagging behind them overshoots the target.
+        """
+        dt, cfg = self.cfg.time_step, self.cfg
+        self._v = _toward(self._v, v_goal, cfg.max_acceleration * dt)
+        self._w = _toward(self._w, w_goal, cfg.max_turn_acceleration * dt)
+        return self._v, self._w
+
+    def execute(self, action: int) -> int:
+        """Turn to heading theta_j, drive ``step`` on odometry, stop; robot-wall contact points."""
+        cfg, odo = self.cfg, self.odometry
+        target = float(HEADINGS[action])
+        contacts, steps = 0, self._max_steps
+        # Turn in place: the fastest turn rate that can still brake before the target.
+        while steps > 0:
+            error = wrap(target - odo.heading)
+            if abs(error) < cfg.turn_tolerance:
+                break
+            w_goal = math.copysign(min(cfg.max_turn_rate,
+                                       math.sqrt(2 * cfg.max_turn_acceleration * abs(error))),
+                                   error)
+            contacts += self._physics_step(*self._command(0.0, w_goal))
+            steps -= 1
+        # Drive: the same braking profile along the heading, holding the heading.
+        x0, y0 = odo.x, odo.y
+        ux, uy = math.cos(target), math.sin(target)
+        while steps > 0:
+            remaining = cfg.step - ((odo.x - x0) * ux + (odo.y - y0) * uy)
+            if remaining < cfg.drive_tolerance:
+                break
+            v_goal = min(cfg.max_speed, math.sqrt(2 * cfg.max_acceleration * remaining))
+            w_goal = min(max(cfg.heading_gain * wrap(target - odo.heading),
+                             -cfg.max_turn_rate), cfg.max_turn_rate)
+            contacts += self._physics_step(*self._command(v_goal, w_goal))
+            steps -= 1
+        # Stop: wheels commanded to rest until they are.
+        self._v = self._w = 0.0
+        while steps > 0:
+            contacts += self._physics_step(0.0, 0.0)
+            steps -= 1
+            if max(abs(self._wheel_speeds[0]), abs(self._wheel_speeds[1])) < cfg.stop_speed:
+                break
+        return contacts
+
+    def pose(self) -> np.ndarray:
+        """(3,) odometry pose x, y, heading."""
+        odo = self.odometry
+        return np.array([odo.x, odo.y, odo.heading])
+
+    def true_xy(self) -> tuple[float, float]:
+        """Ground-truth axle position (m)."""
+        return tuple(self.true_pose()[:2])
+
+    def true_pose(self) -> np.ndarray:
+        """(3,) ground-truth pose x, y, heading of the axle centre."""
+        (cx, cy, _), (qx, qy, qz, qw) = self._base(self.body)
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        ox, oy, _ = self._com
+        cos, sin = math.cos(yaw), math.sin(yaw)
+        return np.array([cx - cos * ox + sin * oy, cy - sin * ox - cos * oy, yaw])
+
+
+class KinematicRobot:
+    """A body of the footprint's size that moves exactly ``step`` along theta_j.
+
+    A vertical cylinder as tall as the walls, of the footprint's radius (the point
+    robot: a sphere of ``robot.point_radius``). pose() == true_pose().
+    """
+
+    def __init__(self, client: BulletClient, scene: Scene, robot: RobotConfig):
+        self.client, self.scene, self.cfg = client, scene, robot
+        radius = Footprint.of(robot).radius
+        if radius > 0.0:
+            shape = client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
+                                                height=robot.wall_height)
+        else:
+            shape = client.createCollisionShape(pybullet.GEOM_SPHERE, radius=robot.point_radius)
+        # A mass makes Bullet test it against the static walls; it is never simulated.
+        self.body = client.createMultiBody(1.0, shape)
+        client.setCollisionFilterGroupMask(self.body, -1, ROBOT_GROUP, WALL_GROUP)
+        self._z = robot.sensor_height if radius == 0.0 else 0.5 * robot.wall_height
+        self._moves = robot.step * np.stack([np.cos(HEADINGS), np.sin(HEADINGS)], axis=1)
+        self._moves = self._moves.tolist()
+        self._headings = [wrap(h) for h in HEADINGS.tolist()]
+        self._orientations = [yaw_quaternion(h) for h in self._headings]
+        self._place = client.resetBasePositionAndOrientation
+        self._detect = client.performCollisionDetection
+        self._contacts = client.getContactPoints
+        self.reset((0.0, 0.0), 0.0)
+
+    def reset(self, xy, heading: float = 0.0) -> None:
+        """Put the robot at (x, y, heading)."""
+        self.x, self.y, self.heading = float(xy[0]), float(xy[1]), wrap(heading)
+        self._place(self.body, [self.x, self.y, self._z], yaw_quaternion(self.heading))
+
+    def execute(self, action: int) -> int:
+        """Jump ``step`` along theta_j; wall contact points at the new position."""
+        dx, dy = self._moves[action]
+        self.x += dx
+        self.y += dy
+        self.heading = self._headings[action]
+        self._place(self.body, [self.x, self.y, self._z], self._orientations[action])
+        self._detect()
+        return count_contacts(self._contacts(self.body, self.scene.walls))
+
+    def pose(self) -> np.ndarray:
+        """(3,) exact pose x, y, heading."""
+        return np.array([self.x, self.y, self.heading])
+
+    def true_xy(self) -> tuple[float, float]:
+        """Exact position (m)."""
+        return self.x, self.y
+
+    true_pose = pose

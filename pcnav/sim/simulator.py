@@ -1,0 +1,91 @@
+"""The simulator the episode runner drives: a world, a robot and its action mask.
+
+One PyBullet client per Simulator (headless unless ``gui``), so simulators side by
+side share nothing. Motion is dynamic (wheels, odometry) or kinematic (exact
+0.08 m moves) as ``robot.motion`` says; the scene and the mask are the same for both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pcnav.config import RobotConfig
+from pcnav.sim.robot import DynamicRobot, KinematicRobot
+from pcnav.sim.scene import Scene, connect
+from pcnav.sim.sensing import RaySensor
+from pcnav.sim.world import World
+
+
+class Simulator:
+    """A world and a robot in one PyBullet client.
+
+    world: the maze; robot: the robot config; gui: open PyBullet's window instead of
+    running headless. The robot starts at the world's first start (or the arena's
+    centre), heading 0.
+    """
+
+    def __init__(self, world: World, robot: RobotConfig, *, gui: bool = False):
+        self.config = robot
+        self.client = connect(gui)
+        try:
+            self.sensor = RaySensor(self.client, robot)
+            self.scene = Scene(self.client, robot)
+            self.scene.load_world(world)
+            motion = DynamicRobot if robot.motion == "dynamic" else KinematicRobot
+            self.robot = motion(self.client, self.scene, robot)
+        except BaseException:
+            self.client.disconnect()
+            raise
+        self.reset(self._home(world))
+
+    @property
+    def world(self) -> World:
+        """The world currently loaded."""
+        return self.scene.world
+
+    @staticmethod
+    def _home(world: World) -> np.ndarray:
+        if len(world.starts):
+            return np.asarray(world.starts[0], dtype=float)
+        x0, x1, y0, y1 = world.arena
+        return np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
+
+    def reset(self, xy, heading: float = 0.0) -> None:
+        """Place the robot at rest at ``xy`` (m) with ``heading`` (rad); odometry starts here."""
+        self.robot.reset(xy, heading)
+
+    def load_world(self, world: World) -> None:
+        """Swap in another world's walls (same client); reset() the robot before stepping."""
+        self.scene.load_world(world)
+
+    def action_mask(self) -> np.ndarray:
+        """(8,) bool: action j is free, from one ray cast batch at the TRUE pose."""
+        return self.sensor.mask(self.robot.true_xy())
+
+    def free_distances(self) -> np.ndarray:
+        """(8,) free distance along each heading at the true pose (m), at most ray_range."""
+        return self.sensor.free_distances(self.robot.true_xy())
+
+    def step(self, action: int) -> int:
+        """Execute action j (turn to j pi/4, drive step, stop); robot-wall contact points seen."""
+        return self.robot.execute(int(action))
+
+    def pose(self) -> np.ndarray:
+        """(3,) x, y, heading as the learner sees it: odometry (dynamic) or exact (kinematic)."""
+        return self.robot.pose()
+
+    def true_pose(self) -> np.ndarray:
+        """(3,) ground-truth x, y, heading (m, rad)."""
+        return self.robot.true_pose()
+
+    def close(self) -> None:
+        """Disconnect the client (idempotent)."""
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
