@@ -34,14 +34,14 @@ def time_sweep(overrides: list[str], workers: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    parser.add_argument("--trials", type=int, default=2, help="trials per world and budget")
+    parser.add_argument("--trials", type=int, default=5, help="trials per world and budget")
     parser.add_argument("--budget", type=float, default=16e6, help="budget of the single trial")
     args = parser.parse_args()
 
-    small = [f"protocol.trials={args.trials}", "protocol.budgets=[0, 100000]"]
+    small = [f"protocol.trials={args.trials}", "protocol.budgets=[0, 1000000]"]
     trials = 3 * 2 * args.trials
     one, two = time_sweep(small, 1), time_sweep(small, 2)
-    print(f"small sweep ({trials} trials, budgets 0 and 1e5): 1 worker {one:.2f} s, "
+    print(f"small sweep ({trials} trials, budgets 0 and 1e6): 1 worker {one:.2f} s, "
           f"2 workers {two:.2f} s, speedup {one / two:.2f}x")
 
     cfg = load_config(TABLE1)

@@ -124,8 +124,10 @@ def write_table1(rows: Iterable[dict], out_dir: str | Path,
 def summary_line(world: str, budget: int, rows: Sequence[dict]) -> str:
     """One line for a finished world x budget: trials, medians per start, capped episodes."""
     by_start = summarize(rows)
+    starts = [s["start"] for s in by_start]
+    label = f"start {starts[0]}" if len(starts) == 1 else f"starts {starts[0]}-{starts[-1]}"
     medians = " / ".join(f"{s['median']:.2f}" for s in by_start)
     trials = len({r["trial"] for r in rows})
     capped = sum(bool(r["capped"]) for r in rows)
     return (f"{world} RB={format_budget(budget)}: {trials} trials, median extra step ratio "
-            f"by start {medians}, {capped}/{len(rows)} episodes capped")
+            f"{label}: {medians}; {capped}/{len(rows)} episodes capped")

@@ -91,5 +91,7 @@ def test_write_table1_files(tmp_path):
 def test_summary_line_names_the_group_and_its_medians():
     rows = [r for r in _rows() if r["world"] == "M000" and r["budget"] == 16_000_000]
     line = summary_line("M000", 16_000_000, rows)
-    assert line == ("M000 RB=16e6: 4 trials, median extra step ratio by start 2.50, "
+    assert line == ("M000 RB=16e6: 4 trials, median extra step ratio start 2: 2.50; "
                     "1/4 episodes capped")
+    rows = [dict(r, start=s, episode=s) for s in (1, 2) for r in rows]
+    assert "ratio starts 1-2: 2.50 / 2.50; 2/8 episodes capped" in summary_line("M000", 0, rows)
