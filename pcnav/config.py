@@ -139,6 +139,26 @@ class ProtocolConfig:
 
 
 @dataclass(frozen=True)
+class DetoursConfig:
+    """The path-matrix property experiment (MODEL.md section 7, the paper's Fig. 4).
+
+    The robot walks, in 0.08 m steps, from a start straight toward the goal; at a
+    fraction of the way (the detour cell) it takes a detour that comes back to
+    the same point (a loop, or an out-and-back deviation to the side), then walks
+    on to the goal. Only the first world of ``[protocol].worlds`` is used.
+    """
+
+    start: int = param(1, "which start the scripted paths leave from (1-based)", min=1)
+    detour_at: float = param(0.4, "where the detour begins, as a fraction of the route",
+                             min=0.0, max=1.0)
+    loop_radius: float = param(0.2, "radius of the loop detour (m)", min=0.0)
+    deviation: float = param(0.4, "length of the out-and-back deviation to the side (m)",
+                             min=0.0)
+    tolerance_deg: float = param(45.0, "the property holds within this angle (degrees)",
+                                 min=0.0, max=180.0)
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole experiment."""
 
@@ -148,6 +168,7 @@ class Config:
     replay: ReplayConfig = field(default_factory=ReplayConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    detours: DetoursConfig = field(default_factory=DetoursConfig)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain, JSON-ready nested dict (tuples become lists)."""
