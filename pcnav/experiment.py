@@ -247,6 +247,7 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
                 pngs = write_figures(store, session, specs, out_dir / "figures")
     finally:
         backend.close()
+        session.close()
     outputs = SweepOutputs(out_dir, out_dir / "results.sqlite", episodes_csv, table_md,
                            table_csv, pngs, ran=len(todo), stored=len(specs) - len(todo))
     print(f"results: {outputs.database}\nepisodes: {episodes_csv}\n"
