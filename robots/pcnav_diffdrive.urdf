@@ -4,16 +4,20 @@
 
   The base frame sits on the wheel axle, midway between the wheels, at axle height
   (0.02 m above the floor); x points forward, y to the left, z up. Everything lies
-  inside the chassis cylinder of radius 0.05 m, so the robot's footprint is a disc
-  and turning in place sweeps no new floor.
+  inside the chassis cylinder of radius 0.045 m, so the robot is a disc and turning
+  in place sweeps no new floor. The action mask checks a footprint of radius 0.05 m
+  ([robot] body_radius): 5 mm of skin on each side absorb the small sideways drift
+  of real wheels, which the mask's rays (parallel to the motion) cannot foresee.
 
-  chassis  cylinder r 0.05, height 0.04, 0.005-0.045 m above the floor, 0.40 kg,
+  chassis  cylinder r 0.045, height 0.04, 0.005-0.045 m above the floor, 0.40 kg,
            centre of mass 0.015 m ahead of the axle (towards the caster) so that the
            robot rests on its caster and does not tip back when it accelerates
-  wheels   two wheels r 0.02 (drawn 0.01 wide), 0.03 kg each, centres at y = +-0.03
-           (axle length 0.06 m), continuous joints about y, friction 1.0. They collide as
-           spheres of radius 0.02, so each touches the floor at one point and the track
-           width is exact; a flat cylinder touches at either rim and makes odometry err.
+  wheels   two wheels r 0.02 (drawn 0.01 wide), 0.03 kg each, centres at y = +-0.025
+           (axle length 0.05 m), continuous joints about y, friction 2.0 (grippy rubber:
+           with less the wheels slip when turning and odometry drifts). They collide
+           as spheres of radius 0.02 (reaching 0.045 m sideways), so each touches the
+           floor at one point and the track width is exact (a flat cylinder touches at
+           either rim, and odometry errs).
   caster   one sphere r 0.01, 0.01 kg, fixed 0.035 m ahead of the axle, passive and
            frictionless (lateral, rolling and spinning friction 0)
   total    0.47 kg
@@ -24,21 +28,21 @@
       <origin xyz="0.015 0 0.005"/>
       <mass value="0.40"/>
       <!-- solid cylinder: ixx = iyy = m (3 r^2 + h^2) / 12, izz = m r^2 / 2 -->
-      <inertia ixx="3.03e-4" ixy="0" ixz="0" iyy="3.03e-4" iyz="0" izz="5.0e-4"/>
+      <inertia ixx="2.56e-4" ixy="0" ixz="0" iyy="2.56e-4" iyz="0" izz="4.05e-4"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.005"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="blue"><color rgba="0.2 0.4 0.8 1"/></material>
     </visual>
     <collision>
       <origin xyz="0 0 0.005"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
     </collision>
   </link>
 
   <link name="left_wheel">
-    <contact><lateral_friction value="1.0"/></contact>
+    <contact><lateral_friction value="2.0"/></contact>
     <inertial>
       <mass value="0.03"/>
       <!-- solid disc about its axle: m r^2 / 2; across: m (3 r^2 + w^2) / 12 -->
@@ -57,12 +61,12 @@
   <joint name="left_wheel_joint" type="continuous">
     <parent link="chassis"/>
     <child link="left_wheel"/>
-    <origin xyz="0 0.03 0"/>
+    <origin xyz="0 0.025 0"/>
     <axis xyz="0 1 0"/>
   </joint>
 
   <link name="right_wheel">
-    <contact><lateral_friction value="1.0"/></contact>
+    <contact><lateral_friction value="2.0"/></contact>
     <inertial>
       <mass value="0.03"/>
       <inertia ixx="3.25e-6" ixy="0" ixz="0" iyy="6.0e-6" iyz="0" izz="3.25e-6"/>
@@ -80,7 +84,7 @@
   <joint name="right_wheel_joint" type="continuous">
     <parent link="chassis"/>
     <child link="right_wheel"/>
-    <origin xyz="0 -0.03 0"/>
+    <origin xyz="0 -0.025 0"/>
     <axis xyz="0 1 0"/>
   </joint>
 

@@ -1,0 +1,121 @@
+"""The robot: odometry equations, kinematic moves, dynamic actions, drift and contacts."""
+
+import math
+
+import numpy as np
+import pytest
+from test_scene import cluttered_world, free_positions
+
+from pcnav.config import RobotConfig
+from pcnav.errors import ConfigError
+from pcnav.geometry import HEADINGS
+from pcnav.sim.robot import Odometry, urdf_dimensions, urdf_path
+from pcnav.sim.simulator import Simulator
+
+DYNAMIC = RobotConfig(motion="dynamic", shape="body")
+OPEN = cluttered_world(0)
+
+
+def angle_error(a, b):
+    return math.remainder(a - b, 2 * math.pi)
+
+
+def test_urdf_dimensions():
+    assert urdf_dimensions(urdf_path()) == pytest.approx((0.02, 0.05, 0.045))
+
+
+def test_odometry_dead_reckoning_by_hand():
+    odo = Odometry(wheel_radius=0.02, axle_length=0.06)
+    odo.reset(1.0, 2.0, 0.0, 0.0, 0.0)
+    odo.update(4.0, 4.0)  # both wheels 4 rad: straight 0.08 m
+    assert (odo.x, odo.y, odo.heading) == pytest.approx((1.08, 2.0, 0.0))
+    turn = math.pi / 2 * 0.06 / 0.02 / 2  # wheel angle for a quarter turn in place
+    odo.update(4.0 - turn, 4.0 + turn)
+    assert (odo.x, odo.y, odo.heading) == pytest.approx((1.08, 2.0, math.pi / 2))
+    odo.update(4.0 - turn + 1.0, 4.0 + turn + 1.0)  # 0.02 m straight, now along +y
+    assert (odo.x, odo.y) == pytest.approx((1.08, 2.02))
+    # An arc: d = 0.02 (0.5 + 1.5) / 2 = 0.02, dtheta = 0.02 (1.5 - 0.5) / 0.06 = 1/3,
+    # advanced along the mid-step heading pi/2 + 1/6.
+    odo.update(4.0 - turn + 1.5, 4.0 + turn + 2.5)
+    mid = math.pi / 2 + 1 / 6
+    expected = (1.08 + 0.02 * math.cos(mid), 2.02 + 0.02 * math.sin(mid))
+    assert (odo.x, odo.y) == pytest.approx(expected)
+    assert odo.heading == pytest.approx(math.pi / 2 + 1 / 3)
+
+
+@pytest.mark.parametrize("shape", ["point", "body"])
+def test_kinematic_moves_exactly_one_step(shape):
+    with Simulator(OPEN, RobotConfig(shape=shape)) as sim:
+        sim.reset((0.1, -0.2), heading=1.0)
+        np.testing.assert_array_equal(sim.pose(), [0.1, -0.2, 1.0])
+        for a in [3, 3, 6, 0, 5]:
+            before = sim.pose()
+            assert sim.step(a) == 0
+            after = sim.pose()
+            np.testing.assert_allclose(after[:2] - before[:2],
+                                       0.08 * np.array([np.cos(HEADINGS[a]), np.sin(HEADINGS[a])]),
+                                       atol=1e-15)
+            assert angle_error(after[2], HEADINGS[a]) == pytest.approx(0.0, abs=1e-15)
+            np.testing.assert_array_equal(sim.true_pose(), after)
+
+
+def test_dynamic_needs_the_body():
+    with pytest.raises(ConfigError, match="shape = 'body'"):
+        Simulator(OPEN, RobotConfig(motion="dynamic", shape="point"))
+    with pytest.raises(ConfigError, match="body_radius"):
+        Simulator(OPEN, RobotConfig(motion="dynamic", shape="body", body_radius=0.03))
+
+
+@pytest.mark.parametrize("start_heading", [0, 3, 6])
+def test_one_dynamic_action_is_a_step_along_its_heading(start_heading):
+    with Simulator(OPEN, DYNAMIC) as sim:
+        for a in range(8):
+            sim.reset((0.0, 0.0), heading=HEADINGS[start_heading])
+            assert sim.step(a) == 0
+            x, y, heading = sim.true_pose()
+            assert math.hypot(x, y) == pytest.approx(0.08, abs=0.005)
+            assert math.degrees(abs(angle_error(heading, HEADINGS[a]))) < 2.0
+            assert math.degrees(abs(angle_error(math.atan2(y, x), HEADINGS[a]))) < 4.0
+
+
+def random_free_actions(sim, n, rng):
+    """Run n actions drawn among the free ones; (n,) contacts and (n + 1, 6) true | odometry."""
+    contacts = np.zeros(n, dtype=int)
+    poses = [np.concatenate([sim.true_pose(), sim.pose()])]
+    for k in range(n):
+        mask = sim.action_mask()
+        contacts[k] = sim.step(int(rng.choice(np.flatnonzero(mask))))
+        poses.append(np.concatenate([sim.true_pose(), sim.pose()]))
+    return contacts, np.array(poses)
+
+
+@pytest.fixture(scope="module")
+def cluttered_run():
+    """500 random free dynamic actions in a world of 20 walls (the 2,000 run: see the notes)."""
+    world = cluttered_world(20, seed=3)
+    with Simulator(world, DYNAMIC) as sim:
+        sim.reset(free_positions(world, 1, 0.1, seed=3)[0])
+        return random_free_actions(sim, 500, np.random.default_rng(3))
+
+
+def test_no_wall_contacts_over_random_free_actions(cluttered_run):
+    contacts, poses = cluttered_run
+    assert contacts.sum() == 0
+    assert np.ptp(poses[:, 0]) > 0.3 or np.ptp(poses[:, 1]) > 0.3  # it did go places
+
+
+def test_odometry_drift_stays_small(cluttered_run):
+    _, poses = cluttered_run
+    drift = np.hypot(*(poses[:, :2] - poses[:, 3:5]).T)
+    heading = np.abs([angle_error(a, b) for a, b in zip(poses[:, 2], poses[:, 5], strict=True)])
+    assert drift[0] == 0.0 and heading[0] == 0.0
+    assert 0.0 < drift[-1] < 0.10  # dead reckoning drifts, slowly
+    assert np.degrees(heading.max()) < 15.0
+
+
+def test_driving_into_a_wall_is_counted():
+    world = cluttered_world(0)
+    with Simulator(world, DYNAMIC) as sim:
+        sim.reset((1.1 - 0.005 - 0.07, 0.0))  # 0.07 m from the east wall's face
+        assert not sim.action_mask()[0]
+        assert sim.step(0) > 0
