@@ -69,13 +69,32 @@ class LearningConfig:
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
 
 
+ReplayStrategy = Literal["path-matrix", "none", "max-connection", "johnson-redish", "experience",
+                         "prioritized"]
+
+
 @dataclass(frozen=True)
 class ReplayConfig:
     """Offline learning between episodes (MODEL.md sections 4-5)."""
 
-    strategy: Literal["path-matrix"] = param("path-matrix", "how replay events are produced")
+    strategy: ReplayStrategy = param(
+        "path-matrix", "how replay events are produced: 'path-matrix' (the paper: softmax "
+        "over c_ij), 'none', 'max-connection' (always the strongest c_ij), 'johnson-redish' "
+        "(path matrix learned with P'_i(t+1), no inhibitor), 'experience' (online transitions "
+        "drawn uniformly from a buffer), 'prioritized' (prioritised sweeping over the path "
+        "matrix's pairs, largest |delta| first)")
     threshold: float = param(1e-4, "T: only connections c_ij > T are replayed")
     max_sequence_events: int = param(1000, "a replay sequence ends after this many events", min=1)
+    transition: Literal["centres", "one-step"] = param(
+        "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (MODEL.md); "
+        "'one-step' the point one robot step from p_i along the action (authors' simulator)")
+    buffer_size: int = param(100_000, "'experience': online transitions kept (oldest dropped)",
+                             min=1)
+    priority_threshold: float = param(
+        1e-6, "'prioritized': pairs with |delta| <= this leave the queue", min=0.0)
+    strategies: list[ReplayStrategy] = param(
+        [], "strategies a budget-curve sweep compares (pcnav.budget_curve); 'pcnav run' uses "
+        "'strategy' only")
 
 
 @dataclass(frozen=True)

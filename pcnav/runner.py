@@ -19,9 +19,10 @@ import numpy as np
 
 from pcnav.config import Config
 from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-from pcnav.core.replay import replay
+from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
 from pcnav.geometry import Footprint
 from pcnav.sim.planner import min_actions
 from pcnav.sim.simulator import Simulator
@@ -142,14 +143,16 @@ class Session:
         seed_seq = trial_seed(self.cfg.protocol.seed, world.name, budget, trial)
         rng = np.random.default_rng(seed_seq)
         learner = ActorCritic(len(cells.centres), self.cfg.learning)
-        path_matrix = PathMatrix(cells, world.segments(), max_step=self.cfg.robot.step * 1.5)
+        path_matrix = new_path_matrix(cells, world.segments(), self.cfg.robot.step * 1.5,
+                                      self.cfg.replay)
+        experience = new_experience_buffer(self.cfg.replay)
 
         episodes, replays, snapshot = [], [], {}
         online_seconds = replay_seconds = 0.0
         for k, start_xy in enumerate(world.starts):
             t0 = time.perf_counter()
             record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
-                                 self.cfg.protocol.max_actions, rng)
+                                 self.cfg.protocol.max_actions, rng, experience)
             seconds = time.perf_counter() - t0
             online_seconds += seconds
             episodes.append(EpisodeRecord(
@@ -158,8 +161,9 @@ class Session:
                 extra_step_ratio=extra_step_ratio(record["actions"], optimal[k]),
                 seconds=seconds, **record))
             if k < len(world.starts) - 1:
-                stats = replay(path_matrix, cells, learner, world.goal, budget, self.cfg.replay,
-                               seed=int(rng.integers(2**63)))
+                stats = run_replay(self.cfg.replay, path_matrix, experience, cells, learner,
+                                   world.goal, budget, seed=int(rng.integers(2**63)),
+                                   step=self.cfg.robot.step)
                 replay_seconds += stats.seconds
                 replays.append(asdict(stats))
             if k == 0:
@@ -174,8 +178,10 @@ class Session:
 
 def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
                 world: World, start_xy: np.ndarray, max_actions: int,
-                rng: np.random.Generator) -> dict:
+                rng: np.random.Generator, experience: ExperienceBuffer | None = None) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
+
+    Every transition is also appended to ``experience`` when given (experience replay).
 
     The learner sees the pose the robot reports (odometry in dynamic mode); the goal
     is reached when the TRUE position is within the goal radius.
@@ -197,6 +203,8 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
         next_idx, next_raw, next_p = cells.activations(pose[:2])
         learner.update(idx, p, action, float(reached), next_idx, next_p, reached, mask=mask)
         path_matrix.update(idx, raw, next_idx, next_raw)
+        if experience is not None:
+            experience.append(idx, p, action, float(reached), next_idx, next_p, reached)
         idx, raw, p, previous = next_idx, next_raw, next_p, action
         true_xy.append(true_pose[:2])
         odometry_xy.append(pose[:2])

@@ -13,12 +13,21 @@ than r_i + r_j + max_step is a *candidate*, and O is computed once for the
 candidates here. A step that brings together cells farther apart than that (a step
 longer than max_step) raises ValueError instead of being silently truncated.
 
+The Johnson-Redish rule (``rule="johnson-redish"``, the rule this paper extends)
+uses the activation at t+1 instead of the average of t and t+1,
+
+    c_ij <- c_ij + atan(P'_i(t+1) * (P'_j(t+1) - P'_j(t))),
+
+and has no obstacle inhibitor (``inhibitor=False``: every O_ij = 1).
+
 Storage: the candidates in compressed sparse rows (``indptr``, ``indices``, with
 ascending columns in each row) and their strengths ``values``; a candidate blocked
 by a wall keeps the value 0 for ever.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 import scipy.sparse
@@ -27,17 +36,25 @@ from scipy.spatial import cKDTree
 from pcnav.core.place_cells import PlaceCells
 from pcnav.geometry import crosses_any_wall
 
+RULES = ("paper", "johnson-redish")
+"""Path-matrix learning rules: the paper's Eq. 10 and Johnson & Redish's original."""
+
 
 class PathMatrix:
     """A sparse N x N matrix of connection strengths c_ij, zero at the start of a trial.
 
     cells: the place cells; walls: (K, 4) wall segments including the arena's
-    boundary; max_step: the longest step between two updates (m).
+    boundary; max_step: the longest step between two updates (m); rule: one of
+    RULES; inhibitor: whether O_ij blocks connections across walls.
     """
 
-    def __init__(self, cells: PlaceCells, walls: np.ndarray, max_step: float = 0.08):
+    def __init__(self, cells: PlaceCells, walls: np.ndarray, max_step: float = 0.08,
+                 rule: str = "paper", inhibitor: bool = True):
+        if rule not in RULES:
+            raise ValueError(f"path matrix rule must be one of {RULES}, not {rule!r}")
         self.n_cells = len(cells)
         self.max_step = float(max_step)
+        self.rule = rule
         centres, radii = cells.centres, cells.radii
         reach = 2.0 * radii.max() + self.max_step
         pairs = cKDTree(centres).query_pairs(reach, output_type="ndarray").reshape(-1, 2)
@@ -46,6 +63,8 @@ class PathMatrix:
         close = distance <= radii[i] + radii[j] + self.max_step + 1e-12
         i, j = i[close], j[close]
         free = ~crosses_any_wall(centres[i], centres[j], np.asarray(walls, dtype=float))
+        if not inhibitor:
+            free = np.ones_like(free)
         rows, cols = np.concatenate([i, j]), np.concatenate([j, i])
         free = np.concatenate([free, free])
         order = np.lexsort((cols, rows))
@@ -57,8 +76,8 @@ class PathMatrix:
         self.values = np.zeros(len(cols))
 
     def update(self, idx_t, raw_t, idx_t1, raw_t1) -> None:
-        """Apply Eq. 10 for the step t -> t+1, given both positions' sparse UNnormalised
-        activations (indices ascending, as from PlaceCells.activations)."""
+        """Apply the rule (Eq. 10 by default) for the step t -> t+1, given both positions'
+        sparse UNnormalised activations (indices ascending, as from PlaceCells.activations)."""
         cells = np.union1d(idx_t, idx_t1).astype(np.int64)
         if len(cells) < 2:
             return
@@ -66,7 +85,8 @@ class PathMatrix:
         after = np.zeros(len(cells))
         before[np.searchsorted(cells, idx_t)] = raw_t
         after[np.searchsorted(cells, idx_t1)] = raw_t1
-        term = np.arctan(np.outer((after + before) / 2.0, after - before))
+        presynaptic = after if self.rule == "johnson-redish" else (after + before) / 2.0
+        term = np.arctan(np.outer(presynaptic, after - before))
         keys = (cells[:, None] * self.n_cells + cells[None, :]).ravel()
         term = term.ravel()
         off_diagonal = keys // self.n_cells != keys % self.n_cells
@@ -90,6 +110,18 @@ class PathMatrix:
         return scipy.sparse.csr_matrix(
             (self.values[nonzero], (self.rows[nonzero], self.indices[nonzero])),
             shape=(self.n_cells, self.n_cells))
+
+    def strongest_only(self) -> PathMatrix:
+        """A copy in which each row keeps only its strongest connection (the first
+        column on ties); every other strength is 0, so it is never replayed."""
+        kept = np.zeros_like(self.values)
+        for i in np.flatnonzero(np.diff(self.indptr)):
+            lo, hi = self.indptr[i], self.indptr[i + 1]
+            k = lo + int(np.argmax(self.values[lo:hi]))
+            kept[k] = self.values[k]
+        reduced = copy.copy(self)
+        reduced.values = kept
+        return reduced
 
     def strongest_connections(self, threshold: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Each cell's strongest outgoing connection, for the Fig. 4 plots.

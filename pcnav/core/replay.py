@@ -52,13 +52,19 @@ _TWO_M53 = 2.0 ** -53
 @dataclass
 class ReplayStats:
     """What one replay phase did: events learned from, sequences, how each ended,
-    mean events per sequence, and wall-clock seconds (tables + events)."""
+    mean events per sequence, and wall-clock seconds (tables + events).
+
+    Strategies without sequences (experience, prioritized) count every event as a
+    sequence of one and leave ``ends`` at 0; ``converged`` is True when prioritized
+    sweeping stopped before the budget because no |delta| exceeded its threshold.
+    """
 
     events: int = 0
     sequences: int = 0
     ends: dict[str, int] = field(default_factory=lambda: dict.fromkeys(END_RULES, 0))
     mean_sequence_length: float = 0.0
     seconds: float = 0.0
+    converged: bool = False
 
 
 class ReplayTables(NamedTuple):
@@ -70,6 +76,9 @@ class ReplayTables(NamedTuple):
     fraction decides keep or alias); actions, the action of each pair. goal_cell (N,) bool: the goal
     lies in the cell's field. act_ptr, act_idx, act_p: the normalised activations
     at each cell centre (CSR). startable (S,) int64: cells a sequence can start at.
+    next_ptr, next_idx, next_p: the normalised activations of each pair's next state
+    s' (CSR, one row per pair): the centre of j, or with one-step transitions the
+    point one step from p_i along the pair's action.
     """
 
     row_ptr: np.ndarray
@@ -82,11 +91,19 @@ class ReplayTables(NamedTuple):
     act_idx: np.ndarray
     act_p: np.ndarray
     startable: np.ndarray
+    next_ptr: np.ndarray
+    next_idx: np.ndarray
+    next_p: np.ndarray
 
 
-def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal,
-                  threshold: float) -> ReplayTables:
-    """Per-row sampling tables and centre activations for one replay phase."""
+def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: float,
+                  step: float | None = None) -> ReplayTables:
+    """Per-row sampling tables and centre activations for one replay phase.
+
+    step: None, the next state of pair (i, j) is the centre p_j (MODEL.md section 5);
+    a length (m), it is p_i + step * (cos theta_a, sin theta_a), the place one action
+    away, as in the authors' simulator.
+    """
     n = path_matrix.n_cells
     strong = path_matrix.values > threshold
     rows = path_matrix.rows[strong]
@@ -112,8 +129,28 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal,
     goal_cell = cells.fields_containing(goal)
     startable = np.flatnonzero((counts > 0) & ~goal_cell).astype(np.int64)
     centre = cells.centre_activations()
+    if step is None:
+        lengths = np.diff(centre.indptr)[targets]
+        next_ptr = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        flat = (np.repeat(centre.indptr[targets] - next_ptr[:-1], lengths)
+                + np.arange(next_ptr[-1]))  # row j of the centre table, for each pair
+        next_idx, next_p = centre.indices[flat], centre.normalised[flat]
+    else:
+        heading = actions * (np.pi / 4)
+        points = cells.centres[rows] + step * np.stack([np.cos(heading), np.sin(heading)], 1)
+        next_ptr, next_idx, next_p = sparse_activations(cells, points)
     return ReplayTables(row_ptr, targets.astype(np.int64), keep, alias, actions, goal_cell,
-                        centre.indptr, centre.indices, centre.normalised, startable)
+                        centre.indptr, centre.indices, centre.normalised, startable,
+                        next_ptr, next_idx.astype(np.int64), next_p)
+
+
+def sparse_activations(cells: PlaceCells, points: np.ndarray):
+    """Normalised activations at points (M, 2) as CSR: ptr (M + 1,), idx, p."""
+    rows = [cells.activations(xy) for xy in points]
+    ptr = np.concatenate([[0], np.cumsum([len(r[0]) for r in rows])]).astype(np.int64)
+    idx = np.concatenate([r[0] for r in rows] + [np.zeros(0, dtype=np.int64)]).astype(np.int64)
+    p = np.concatenate([r[2] for r in rows] + [np.zeros(0)])
+    return ptr, idx, p
 
 
 def _alias_table(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,10 +207,52 @@ def _next_uniform(s):
     return np.float64(result >> np.uint64(11)) * _TWO_M53
 
 
+@numba.njit(inline="always")
+def state_value(V, ptr, idx, p, row):
+    """V(s) = sum_k P_k V_k for the state in row ``row`` of a CSR activation table."""
+    v = 0.0
+    for n in range(ptr[row], ptr[row + 1]):
+        v += p[n] * V[idx[n]]
+    return v
+
+
+@numba.njit(inline="always")
+def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, pi):
+    """The online TD(0) update (ActorCritic.update) for the state idx[s0:s1], p[s0:s1]
+    after action a with TD error delta; pi (8,) is scratch space."""
+    if policy_gradient:
+        for b in range(8):
+            q = 0.0
+            for n in range(s0, s1):
+                q += p[n] * Q[idx[n], b]
+            pi[b] = q
+        q_max = pi[0]
+        for b in range(1, 8):
+            q_max = max(q_max, pi[b])
+        total = 0.0
+        for b in range(8):
+            pi[b] = np.exp(pi[b] - q_max)
+            total += pi[b]
+        for b in range(8):
+            pi[b] = -(pi[b] / total)
+        pi[a] += 1.0
+        g = alpha_q * delta
+        for n in range(s0, s1):
+            for b in range(8):
+                Q[idx[n], b] += g * p[n] * pi[b]
+    else:
+        g = alpha_q * delta
+        for n in range(s0, s1):
+            Q[idx[n], a] += g * p[n]
+    g = alpha_v * delta
+    for n in range(s0, s1):
+        V[idx[n]] += g * p[n]
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
-                   startable, V, Q, gamma, alpha_v, alpha_q, policy_gradient, budget,
-                   max_length, state, ends):
+                   startable, next_ptr, next_idx, next_p, V, Q, gamma, alpha_v, alpha_q,
+                   policy_gradient, budget, max_length, state, ends):
     """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
     n_start = startable.shape[0]
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
@@ -200,47 +279,14 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
             if in_sequence[j] == sequences:
                 ends[_LOOP] += 1
                 break
-            # TD(0) with s = centre of i, s' = centre of j, weights before the update.
-            s0 = act_ptr[i]
-            s1 = act_ptr[i + 1]
-            v_s = 0.0
-            for n in range(s0, s1):
-                v_s += act_p[n] * V[act_idx[n]]
+            # TD(0) with s = centre of i and s' = pair m's next state, weights before the update.
+            v_s = state_value(V, act_ptr, act_idx, act_p, i)
             if goal_cell[j]:
                 delta = 1.0 - v_s
             else:
-                v_next = 0.0
-                for n in range(act_ptr[j], act_ptr[j + 1]):
-                    v_next += act_p[n] * V[act_idx[n]]
-                delta = gamma * v_next - v_s
-            a = actions[m]
-            if policy_gradient:
-                for b in range(8):
-                    q = 0.0
-                    for n in range(s0, s1):
-                        q += act_p[n] * Q[act_idx[n], b]
-                    pi[b] = q
-                q_max = pi[0]
-                for b in range(1, 8):
-                    q_max = max(q_max, pi[b])
-                total = 0.0
-                for b in range(8):
-                    pi[b] = np.exp(pi[b] - q_max)
-                    total += pi[b]
-                for b in range(8):
-                    pi[b] = -(pi[b] / total)
-                pi[a] += 1.0
-                g = alpha_q * delta
-                for n in range(s0, s1):
-                    for b in range(8):
-                        Q[act_idx[n], b] += g * act_p[n] * pi[b]
-            else:
-                g = alpha_q * delta
-                for n in range(s0, s1):
-                    Q[act_idx[n], a] += g * act_p[n]
-            g = alpha_v * delta
-            for n in range(s0, s1):
-                V[act_idx[n]] += g * act_p[n]
+                delta = gamma * state_value(V, next_ptr, next_idx, next_p, m) - v_s
+            learn(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
+                  alpha_v, alpha_q, policy_gradient, pi)
             events += 1
             length += 1
             in_sequence[j] = sequences
@@ -259,28 +305,42 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
 
 
 def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic, goal,
-           budget: int, cfg: ReplayConfig, seed: int) -> ReplayStats:
+           budget: int, cfg: ReplayConfig, seed: int, step: float | None = None) -> ReplayStats:
     """Perform ``budget`` replay events (numba kernel); updates actor_critic.V/Q in place.
 
-    goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``.
+    goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``. step: the
+    robot's step (m), used (and required) when cfg.transition is 'one-step'.
     """
-    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, _kernel_events)
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, _kernel_events)
 
 
 def replay_reference(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic,
-                     goal, budget: int, cfg: ReplayConfig, seed: int) -> ReplayStats:
+                     goal, budget: int, cfg: ReplayConfig, seed: int,
+                     step: float | None = None) -> ReplayStats:
     """The same events as :func:`replay` in plain Python (slow; for tests and benchmarks)."""
-    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, _reference_events)
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
+                _reference_events)
 
 
-def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, events_fn) -> ReplayStats:
+def transition_step(cfg: ReplayConfig, step: float | None) -> float | None:
+    """The length of a replayed transition: None (to the target's centre) or ``step``."""
+    if cfg.transition == "centres":
+        return None
+    if step is None:
+        raise ValueError("replay.transition = 'one-step' needs the robot's step length")
+    return float(step)
+
+
+def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
+         events_fn) -> ReplayStats:
     start = time.perf_counter()
     if budget < 0:
         raise ValueError(f"replay budget must be >= 0, not {budget}")
     stats = ReplayStats()
     state = seed_state(seed)
     if budget > 0:
-        tables = replay_tables(path_matrix, cells, goal, cfg.threshold)
+        tables = replay_tables(path_matrix, cells, goal, cfg.threshold,
+                               transition_step(cfg, step))
         if len(tables.startable):
             ends = np.zeros(len(END_RULES), dtype=np.int64)
             stats.events, stats.sequences = events_fn(
@@ -314,10 +374,49 @@ def xoshiro_next(s: list[int]) -> int:
     return result
 
 
+def state_value_reference(V, ptr, idx, p, row) -> float:
+    """:func:`state_value` on Python lists."""
+    v = 0.0
+    for n in range(ptr[row], ptr[row + 1]):
+        v += p[n] * V[idx[n]]
+    return v
+
+
+def learn_reference(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient) -> None:
+    """:func:`learn` on Python lists (V: list, Q: list of 8-lists), one statement for one."""
+    if policy_gradient:
+        pi = [0.0] * 8
+        for b in range(8):
+            q = 0.0
+            for n in range(s0, s1):
+                q += p[n] * Q[idx[n]][b]
+            pi[b] = q
+        q_max = max(pi)
+        total = 0.0
+        for b in range(8):
+            pi[b] = math.exp(pi[b] - q_max)
+            total += pi[b]
+        for b in range(8):
+            pi[b] = -(pi[b] / total)
+        pi[a] += 1.0
+        g = alpha_q * delta
+        for n in range(s0, s1):
+            row = Q[idx[n]]
+            for b in range(8):
+                row[b] += g * p[n] * pi[b]
+    else:
+        g = alpha_q * delta
+        for n in range(s0, s1):
+            Q[idx[n]][a] += g * p[n]
+    g = alpha_v * delta
+    for n in range(s0, s1):
+        V[idx[n]] += g * p[n]
+
+
 def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
     (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
-     startable) = (t.tolist() for t in tables)
+     startable, next_ptr, next_idx, next_p) = (t.tolist() for t in tables)
     V, Q = ac.V.tolist(), ac.Q.tolist()
     lc = ac.cfg
     gamma, alpha_v, alpha_q = float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q)
@@ -348,45 +447,13 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
             if in_sequence[j] == sequences:
                 ends[_LOOP] += 1
                 break
-            s0, s1 = act_ptr[i], act_ptr[i + 1]
-            v_s = 0.0
-            for n in range(s0, s1):
-                v_s += act_p[n] * V[act_idx[n]]
+            v_s = state_value_reference(V, act_ptr, act_idx, act_p, i)
             if goal_cell[j]:
                 delta = 1.0 - v_s
             else:
-                v_next = 0.0
-                for n in range(act_ptr[j], act_ptr[j + 1]):
-                    v_next += act_p[n] * V[act_idx[n]]
-                delta = gamma * v_next - v_s
-            a = actions[m]
-            if policy_gradient:
-                pi = [0.0] * 8
-                for b in range(8):
-                    q = 0.0
-                    for n in range(s0, s1):
-                        q += act_p[n] * Q[act_idx[n]][b]
-                    pi[b] = q
-                q_max = max(pi)
-                total = 0.0
-                for b in range(8):
-                    pi[b] = math.exp(pi[b] - q_max)
-                    total += pi[b]
-                for b in range(8):
-                    pi[b] = -(pi[b] / total)
-                pi[a] += 1.0
-                g = alpha_q * delta
-                for n in range(s0, s1):
-                    row = Q[act_idx[n]]
-                    for b in range(8):
-                        row[b] += g * act_p[n] * pi[b]
-            else:
-                g = alpha_q * delta
-                for n in range(s0, s1):
-                    Q[act_idx[n]][a] += g * act_p[n]
-            g = alpha_v * delta
-            for n in range(s0, s1):
-                V[act_idx[n]] += g * act_p[n]
+                delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p, m) - v_s
+            learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
+                            alpha_v, alpha_q, policy_gradient)
             events += 1
             length += 1
             in_sequence[j] = sequences

@@ -1,0 +1,75 @@
+"""Replay strategies (config ``[replay] strategy``): one entry point for the runner.
+
+Every strategy spends the same budget: B counts replay events, each one state-action
+pair and one TD(0) learning update with the online rule.
+
+- ``path-matrix``: the paper's replay (MODEL.md section 5), :func:`replay`.
+- ``none``: no replay event, whatever the budget.
+- ``max-connection``: the same sequences, but from cell i always to its strongest
+  connection j (argmax c_ij > T; the authors' 2020 deterministic replay).
+- ``johnson-redish``: the paper's replay on a path matrix learned with the original
+  rule (activation at t+1, no obstacle inhibitor); see :func:`new_path_matrix`.
+- ``experience``: the online transitions drawn uniformly from a buffer
+  (:mod:`pcnav.core.experience`).
+- ``prioritized``: prioritised sweeping over the path matrix's pairs
+  (:mod:`pcnav.core.prioritized`).
+
+``[replay] transition = 'one-step'`` makes every path-matrix-based strategy learn
+from transitions one robot step long (s' one step from p_i along the action).
+"""
+
+from __future__ import annotations
+
+import typing
+
+import numpy as np
+
+from pcnav.config import ReplayConfig, ReplayStrategy
+from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.experience import ExperienceBuffer, experience_replay
+from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.place_cells import PlaceCells
+from pcnav.core.prioritized import prioritized_sweeping
+from pcnav.core.replay import ReplayStats, replay, replay_tables, transition_step
+
+STRATEGIES: tuple[str, ...] = typing.get_args(ReplayStrategy)
+"""Every replay strategy, in the order of the config's documentation."""
+
+
+def new_path_matrix(cells: PlaceCells, walls: np.ndarray, max_step: float,
+                    cfg: ReplayConfig) -> PathMatrix:
+    """A trial's empty path matrix, with the learning rule the strategy needs."""
+    if cfg.strategy == "johnson-redish":
+        return PathMatrix(cells, walls, max_step, rule="johnson-redish", inhibitor=False)
+    return PathMatrix(cells, walls, max_step)
+
+
+def new_experience_buffer(cfg: ReplayConfig) -> ExperienceBuffer | None:
+    """A trial's empty transition buffer for 'experience', else None (nothing to keep)."""
+    return ExperienceBuffer(cfg.buffer_size) if cfg.strategy == "experience" else None
+
+
+def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: ExperienceBuffer | None,
+               cells: PlaceCells, actor_critic: ActorCritic, goal, budget: int, seed: int,
+               step: float) -> ReplayStats:
+    """One replay phase of ``budget`` events with ``cfg.strategy``; updates V/Q in place.
+
+    goal: (2,) metres; seed: the phase's explicit seed (>= 0); step: the robot's step
+    (m), for one-step transitions. 'experience' needs the trial's buffer.
+    """
+    strategy = cfg.strategy
+    if strategy == "none":
+        if budget < 0:
+            raise ValueError(f"replay budget must be >= 0, not {budget}")
+        return ReplayStats()
+    if strategy == "experience":
+        if experience is None:
+            raise ValueError("replay strategy 'experience' needs an experience buffer")
+        return experience_replay(experience, actor_critic, budget, seed)
+    if strategy == "prioritized":
+        tables = replay_tables(path_matrix, cells, goal, cfg.threshold,
+                               transition_step(cfg, step))
+        return prioritized_sweeping(tables, actor_critic, budget, cfg.priority_threshold)
+    if strategy == "max-connection":
+        path_matrix = path_matrix.strongest_only()
+    return replay(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step)
