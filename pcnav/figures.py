@@ -34,7 +34,7 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     ``rows``: episode rows (episodes.csv columns); only those of ``world`` are drawn.
     The paper's median is marked where the world is one of the paper's.
     """
-    fig, ax = new_axes(fig, ax, (7.0, 4.2))
+    fig, ax = new_axes(fig, ax, (8.2, 4.2))
     rows = [r for r in rows if r["world"] == world]
     budgets = sorted({int(r["budget"]) for r in rows})
     episodes = sorted({int(r["episode"]) for r in rows})
@@ -67,7 +67,7 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     name = f"{world} ({PAPER_ALIASES[world]})" if world in PAPER_ALIASES else world
     ax.set_title(f"{name}: extra step ratio per episode, {trials} trials per budget")
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(loc="upper right", fontsize=9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)  # clear of fliers
     return fig, ax
 
 
