@@ -67,3 +67,16 @@ def test_experiment_writes_table_and_figure(tmp_path):
     assert (tmp_path / "figures/detours.png").stat().st_size > 10_000
     table = (tmp_path / "detours.md").read_text()
     assert table.count("| yes |") == 2
+
+
+def test_pcnav_run_dispatches_the_detours_experiment(tmp_path, capsys):
+    from pcnav.cli import main
+
+    assert main(["run", str(REPO / "experiments/detours.toml"), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "loop:" in out and "deviation:" in out and "(holds)" in out
+    assert (tmp_path / "detours.md").exists()
+    assert main(["run", str(REPO / "experiments/detours.toml"), "--out", str(tmp_path / "x"),
+                 "--set", "detours.start=9"]) == 2
+    assert "detours.start: M000 has starts 1-4" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -1,5 +1,8 @@
 """``pcnav run CONFIG.toml``: the paper's experiment end to end (a resumable sweep).
 
+A config with ``[protocol] kind = "detours"`` runs the Fig. 4 experiment instead
+(pcnav.detours); its exit status is 1 when the path-matrix property fails.
+
 Flags map onto config keys (checked like values in the file): ``--trials`` ->
 protocol.trials, ``--world`` (repeatable, replaces the list) -> protocol.worlds,
 ``--budget`` (repeatable, replaces the list) -> protocol.budgets, ``--motion`` ->
@@ -91,6 +94,15 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(config_path, flag_overrides(args))
     workers = _workers(args.workers)
     out = Path(args.out) if args.out else Path("results") / config_path.stem
+    if cfg.protocol.kind == "detours":
+        from pcnav.detours import run_detours_experiment
+
+        results = run_detours_experiment(cfg, out)
+        for r in results:
+            print(f"{r.name}: strongest connection at the detour cell {r.error_deg:.1f} deg "
+                  f"off the route ({'holds' if r.holds else 'fails'})")
+        print(f"table: {out / 'detours.md'}\nfigure: {out / 'figures' / 'detours.png'}")
+        return 0 if all(r.holds for r in results) else 1
     run_sweep(cfg, out, source=str(config_path), workers=workers, scheduler=args.scheduler,
               figures=not args.no_figures, progress=not args.no_progress)
     return 0
