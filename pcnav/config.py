@@ -109,8 +109,10 @@ class RobotConfig:
     body_radius: float = param(0.05, "radius of the robot body's footprint (m)", min=0.0)
     margin: float = param(0.02, "free distance kept beyond the step and the footprint (m)",
                           min=0.0)
-    footprint_rays: int = param(5, "'body': parallel rays per heading across the footprint",
-                                min=2)
+    footprint_rays: int = param(
+        15, "'body': parallel rays per heading, spread over +-(body_radius + margin); 15 "
+        "keeps them 10 mm apart, no wider than a wall, so no wall end slips between them",
+        min=2)
     # Sensing and the scene (the robot's dimensions and masses live in its URDF, robots/).
     ray_range: float = param(0.25, "length of the mask's rays; farther walls read as this (m)",
                              min=0.0)
@@ -121,7 +123,9 @@ class RobotConfig:
         min=0.0)
     # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
     time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
-    solver_iterations: int = param(10, "PyBullet constraint-solver iterations per step", min=1)
+    solver_iterations: int = param(
+        30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
+        "heading per action, which odometry cannot see; 30: ~0.01 deg)", min=1)
     wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
                                 min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)

@@ -109,11 +109,16 @@ class Footprint:
 
     @classmethod
     def of(cls, robot: RobotConfig) -> Footprint:
-        """The point robot (clearance = margin) or the body (clearance = radius + margin)."""
+        """The point robot (clearance = margin) or the body (clearance = radius + margin).
+
+        The body's rays span +-(body_radius + margin), so the robot keeps ``margin`` of
+        sideways clearance as well as ahead: a small heading error while driving then
+        cannot bring its side onto a wall that runs just outside its footprint.
+        """
         if robot.shape == "point":
             return cls(radius=0.0, clearance=robot.margin, rays=1)
-        return cls(radius=robot.body_radius, clearance=robot.body_radius + robot.margin,
-                   rays=robot.footprint_rays)
+        reach = robot.body_radius + robot.margin
+        return cls(radius=reach, clearance=reach, rays=robot.footprint_rays)
 
     def offsets(self) -> np.ndarray:
         """(R,) lateral offsets of the rays from the robot's centre line (m)."""

@@ -8,7 +8,7 @@ from test_scene import cluttered_world, free_positions
 
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError
-from pcnav.geometry import HEADINGS
+from pcnav.geometry import HEADINGS, Footprint, ray_distances, wall_edges
 from pcnav.sim.robot import Odometry, urdf_dimensions, urdf_path
 from pcnav.sim.simulator import Simulator
 
@@ -89,28 +89,68 @@ def random_free_actions(sim, n, rng):
     return contacts, np.array(poses)
 
 
+CLUTTERED_SEEDS = (3, 5, 11)
+"""Worlds of 20 walls, 300 random free actions each (the 2,000-action run: see the README)."""
+
+
 @pytest.fixture(scope="module")
-def cluttered_run():
-    """500 random free dynamic actions in a world of 20 walls (the 2,000 run: see the notes)."""
-    world = cluttered_world(20, seed=3)
-    with Simulator(world, DYNAMIC) as sim:
-        sim.reset(free_positions(world, 1, 0.1, seed=3)[0])
-        return random_free_actions(sim, 500, np.random.default_rng(3))
+def cluttered_runs():
+    """Per seed: contacts and poses of 300 random free dynamic actions among 20 walls."""
+    runs = []
+    for seed in CLUTTERED_SEEDS:
+        world = cluttered_world(20, seed=seed)
+        with Simulator(world, DYNAMIC) as sim:
+            sim.reset(free_positions(world, 1, 0.1, seed=seed)[0])
+            runs.append(random_free_actions(sim, 300, np.random.default_rng(seed)))
+    return runs
 
 
-def test_no_wall_contacts_over_random_free_actions(cluttered_run):
-    contacts, poses = cluttered_run
-    assert contacts.sum() == 0
-    assert np.ptp(poses[:, 0]) > 0.3 or np.ptp(poses[:, 1]) > 0.3  # it did go places
+def test_no_wall_contacts_over_random_free_actions(cluttered_runs):
+    for contacts, poses in cluttered_runs:
+        assert contacts.sum() == 0
+        assert np.ptp(poses[:, 0]) > 0.3 or np.ptp(poses[:, 1]) > 0.3  # it did go places
+        steps = np.hypot(*np.diff(poses[:, :2], axis=0).T)
+        np.testing.assert_allclose(steps, 0.08, atol=0.005)  # every action a full step
 
 
-def test_odometry_drift_stays_small(cluttered_run):
-    _, poses = cluttered_run
-    drift = np.hypot(*(poses[:, :2] - poses[:, 3:5]).T)
-    heading = np.abs([angle_error(a, b) for a, b in zip(poses[:, 2], poses[:, 5], strict=True)])
-    assert drift[0] == 0.0 and heading[0] == 0.0
-    assert 0.0 < drift[-1] < 0.10  # dead reckoning drifts, slowly
-    assert np.degrees(heading.max()) < 15.0
+def test_odometry_drift_stays_small(cluttered_runs):
+    for _, poses in cluttered_runs:
+        drift = np.hypot(*(poses[:, :2] - poses[:, 3:5]).T)
+        heading = np.abs([angle_error(a, b) for a, b in zip(poses[:, 2], poses[:, 5],
+                                                             strict=True)])
+        assert drift[0] == 0.0 and heading[0] == 0.0
+        assert 0.0 < drift[-1] < 0.05  # dead reckoning drifts, slowly (about 1 cm here)
+        assert np.degrees(heading.max()) < 5.0
+
+
+def believe_heading_zero(sim, xy, true_heading):
+    """Put the robot at xy pointing along true_heading while its odometry says heading 0."""
+    sim.reset(xy, heading=true_heading)
+    sim.robot.odometry.reset(xy[0], xy[1], 0.0, 0.0, 0.0)
+
+
+def test_the_mask_looks_where_the_robot_will_drive():
+    # Odometry believes heading 0 while the body points 0.5 rad to the right: action 0
+    # then drives along -0.5 rad in the world, and the mask's rays for it look that way.
+    error = -0.5
+    footprint = Footprint.of(DYNAMIC)
+    origins, directions = footprint.rays_at(np.zeros(2))
+    turn = np.array([[np.cos(error), np.sin(error)], [-np.sin(error), np.cos(error)]])
+    edges = wall_edges(OPEN.segments(), OPEN.wall_thickness)
+    xy = np.array([0.0, -1.5 + 0.005 + 0.13])  # 0.13 m north of the south wall's face
+    with Simulator(OPEN, DYNAMIC) as sim:
+        sim.reset(xy)
+        assert sim.action_mask()[0]  # heading east along the wall is free...
+        believe_heading_zero(sim, xy, error)
+        expected = ray_distances(origins @ turn + xy, directions @ turn, edges,
+                                 DYNAMIC.ray_range).reshape(8, -1).min(axis=1)
+        np.testing.assert_allclose(sim.free_distances(), expected, atol=1e-3)
+        assert expected[0] < 0.08 + footprint.clearance - 0.003
+        assert not sim.action_mask()[0]  # ...but action 0 would now drive toward it
+        believe_heading_zero(sim, (0.3, 0.2), error)
+        assert sim.step(0) == 0
+        x, y, _ = sim.true_pose()
+        assert math.atan2(y - 0.2, x - 0.3) == pytest.approx(error, abs=math.radians(2))
 
 
 def test_driving_into_a_wall_is_counted():

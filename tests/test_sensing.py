@@ -6,11 +6,26 @@ from test_scene import cluttered_world, free_positions
 
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError
-from pcnav.geometry import Footprint, action_mask, free_distances, wall_edges
+from pcnav.geometry import Footprint, action_mask, free_distances, ray_distances, wall_edges
 from pcnav.sim.simulator import Simulator
 
-BULLET_RAY_ERROR = 5e-3
-"""Bullet pads boxes by its collision margin; rays grazing a thin wall read up to ~1-2 mm short."""
+BAND = 1e-3
+"""Bullet casts a ray at a box by an iterative convex cast: on the 10 mm walls a hit reads
+up to ~0.9 mm off the face (measured), and a ray passing within a fraction of a
+millimetre of a wall's corner may hit it or not (a 0.18 m difference in free distance
+for a sideways change of 0.1 mm). So Bullet is compared with the geometry of the same
+ray moved up to BAND sideways and read up to BAND long or short, and mask decisions
+that this band could flip are not compared."""
+
+
+def banded_free_distances(xy, edges, footprint, max_range):
+    """(2, 8) least and greatest free distance per heading over rays moved +-BAND sideways."""
+    origins, directions = footprint.rays_at(xy)
+    normals = np.stack([-directions[:, 1], directions[:, 0]], axis=1)
+    dist = np.stack([ray_distances(origins + s * normals, directions, edges, max_range)
+                     for s in (-BAND, 0.0, BAND)])
+    per_heading = dist.reshape(3, 8, -1).min(axis=2)
+    return per_heading.min(axis=0) - BAND, per_heading.max(axis=0) + BAND
 
 
 @pytest.mark.parametrize("shape", ["point", "body"])
@@ -20,20 +35,41 @@ def test_mask_equals_pure_geometry_at_random_free_poses(shape):
     world = cluttered_world(20, seed=7)
     edges = wall_edges(world.segments(), world.wall_thickness)
     poses = free_positions(world, 600, footprint.radius + 1e-3, seed=7)
-    threshold = robot.step + footprint.clearance
     blocked = borderline = 0
     with Simulator(world, robot) as sim:
         for xy in poses:
             sim.reset(xy)
-            expected_free = free_distances(xy, edges, footprint, robot.ray_range)
-            np.testing.assert_allclose(sim.free_distances(), expected_free, atol=BULLET_RAY_ERROR)
-            expected = action_mask(expected_free, robot.step, footprint.clearance)
-            sure = np.abs(expected_free - threshold) > BULLET_RAY_ERROR
+            low, high = banded_free_distances(xy, edges, footprint, robot.ray_range)
+            free = sim.free_distances()
+            assert np.all((low <= free) & (free <= high)), (xy, free, low, high)
+            expected = action_mask(free_distances(xy, edges, footprint, robot.ray_range),
+                                   robot.step, footprint.clearance)
+            sure = (action_mask(low, robot.step, footprint.clearance)
+                    == action_mask(high, robot.step, footprint.clearance))
             np.testing.assert_array_equal(sim.action_mask()[sure], expected[sure])
             blocked += (~expected).sum()
             borderline += (~sure).sum()
     assert 0.05 < blocked / (8 * len(poses)) < 0.95  # a cluttered world: both outcomes occur
-    assert borderline <= 0.02 * 8 * len(poses)  # only decisions within 5 mm of the limit
+    assert borderline <= 0.02 * 8 * len(poses)  # only decisions within the band are left out
+
+
+def test_turned_rays_equal_turned_geometry():
+    robot = RobotConfig(shape="body")
+    footprint = Footprint.of(robot)
+    world = cluttered_world(20, seed=8)
+    edges = wall_edges(world.segments(), world.wall_thickness)
+    rng = np.random.default_rng(8)
+    origins, directions = footprint.rays_at(np.zeros(2))
+    with Simulator(world, robot) as sim:
+        for xy in free_positions(world, 100, footprint.radius + 1e-3, seed=8):
+            offset = rng.uniform(-0.3, 0.3)
+            turn = np.array([[np.cos(offset), np.sin(offset)], [-np.sin(offset), np.cos(offset)]])
+            o, d = origins @ turn + xy, directions @ turn
+            normals = np.stack([-d[:, 1], d[:, 0]], axis=1)
+            dist = np.stack([ray_distances(o + s * normals, d, edges, robot.ray_range)
+                             for s in (-BAND, 0.0, BAND)]).reshape(3, 8, -1).min(axis=2)
+            free = sim.sensor.free_distances(xy, offset)
+            assert np.all((dist.min(axis=0) - BAND <= free) & (free <= dist.max(axis=0) + BAND))
 
 
 def test_rays_ignore_the_robot_and_the_floor():

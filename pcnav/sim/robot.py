@@ -10,7 +10,7 @@ frictionless caster. Its wheels are velocity-controlled at every physics step
 (``robot.time_step``, 240 Hz), closed loop on its own odometry, which integrates the
 wheel joint angles (dead reckoning); its wheel radius, axle length and body radius
 are read from the URDF. The kinematic robot is a vertical cylinder of the
-footprint's radius (a tiny sphere for the point robot) that jumps exactly
+body radius ([robot] body_radius) (a tiny sphere for the point robot) that jumps exactly
 ``robot.step`` along theta_j.
 """
 
@@ -25,7 +25,7 @@ import numpy as np
 import pcnav
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.geometry import HEADINGS, Footprint
+from pcnav.geometry import HEADINGS
 from pcnav.sim.scene import (
     FLOOR_GROUP,
     ROBOT_GROUP,
@@ -243,15 +243,15 @@ class DynamicRobot:
 
 
 class KinematicRobot:
-    """A body of the footprint's size that moves exactly ``step`` along theta_j.
+    """A body of the robot's size that moves exactly ``step`` along theta_j.
 
-    A vertical cylinder as tall as the walls, of the footprint's radius (the point
+    A vertical cylinder as tall as the walls, of radius ``robot.body_radius`` (the point
     robot: a sphere of ``robot.point_radius``). pose() == true_pose().
     """
 
     def __init__(self, client: BulletClient, scene: Scene, robot: RobotConfig):
         self.client, self.scene, self.cfg = client, scene, robot
-        radius = Footprint.of(robot).radius
+        radius = robot.body_radius if robot.shape == "body" else 0.0
         if radius > 0.0:
             shape = client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
                                                 height=robot.wall_height)

@@ -7,6 +7,12 @@ collision group, so rays that start inside the robot's own body never report it.
 The free distance along heading j is the shortest of its rays; action j is free iff
 it exceeds step + clearance (:func:`pcnav.geometry.action_mask`), the rule the
 planner applies.
+
+The rays can be turned by a heading offset: the dynamic robot turns to theta_j on its
+odometry, so in the world it drives along theta_j + (true heading - odometric
+heading), and its rays, fixed to its body like a real range sensor's, point that way
+too. Without this the odometric heading's slow drift makes the robot drive beside the
+corridor its mask checked, onto walls.
 """
 
 from __future__ import annotations
@@ -43,14 +49,23 @@ class RaySensor:
         self._rays = len(origins)
         self._cast = client.rayTestBatch  # bound once: BulletClient builds a partial per lookup
 
-    def free_distances(self, xy) -> np.ndarray:
-        """(8,) free distance along each heading from position ``xy`` (m), at most ``range``."""
+    def free_distances(self, xy, offset: float = 0.0) -> np.ndarray:
+        """(8,) free distance along each heading from position ``xy`` (m), at most ``range``.
+
+        offset: the rays are turned by this angle (rad) about ``xy``; heading j is then
+        theta_j + offset.
+        """
+        ray_from, ray_to = self._from, self._to
+        if offset != 0.0:
+            cos, sin = np.cos(offset), np.sin(offset)
+            turn = np.array([[cos, sin, 0.0], [-sin, cos, 0.0], [0.0, 0.0, 1.0]])
+            ray_from, ray_to = ray_from @ turn, ray_to @ turn
         shift = np.array([xy[0], xy[1], 0.0])
-        hits = self._cast((self._from + shift).tolist(), (self._to + shift).tolist(),
+        hits = self._cast((ray_from + shift).tolist(), (ray_to + shift).tolist(),
                           collisionFilterMask=WALL_GROUP)
         fraction = np.fromiter((h[2] for h in hits), dtype=float, count=self._rays)
         return fraction.reshape(8, -1).min(axis=1) * self.range
 
-    def mask(self, xy) -> np.ndarray:
-        """(8,) bool: action j is free at position ``xy``."""
-        return action_mask(self.free_distances(xy), self.step, self.footprint.clearance)
+    def mask(self, xy, offset: float = 0.0) -> np.ndarray:
+        """(8,) bool: action j is free at position ``xy``, rays turned by ``offset`` (rad)."""
+        return action_mask(self.free_distances(xy, offset), self.step, self.footprint.clearance)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from pcnav.config import RobotConfig
-from pcnav.sim.robot import DynamicRobot, KinematicRobot
+from pcnav.sim.robot import DynamicRobot, KinematicRobot, wrap
 from pcnav.sim.scene import Scene, connect
 from pcnav.sim.sensing import RaySensor
 from pcnav.sim.world import World
@@ -59,12 +59,21 @@ class Simulator:
         self.scene.load_world(world)
 
     def action_mask(self) -> np.ndarray:
-        """(8,) bool: action j is free, from one ray cast batch at the TRUE pose."""
-        return self.sensor.mask(self.robot.true_xy())
+        """(8,) bool: action j is free, from one ray cast batch at the TRUE position.
+
+        Heading j is where action j really drives: theta_j turned by the robot's heading
+        error (true - odometric; 0 in kinematic mode), see :mod:`pcnav.sim.sensing`.
+        """
+        return self.sensor.mask(*self._sensor_pose())
 
     def free_distances(self) -> np.ndarray:
-        """(8,) free distance along each heading at the true pose (m), at most ray_range."""
-        return self.sensor.free_distances(self.robot.true_xy())
+        """(8,) free distance along each action's true heading (m), at most ray_range."""
+        return self.sensor.free_distances(*self._sensor_pose())
+
+    def _sensor_pose(self) -> tuple[tuple[float, float], float]:
+        """True position and heading error (true - odometric) the rays are cast with."""
+        x, y, heading = self.robot.true_pose()
+        return (x, y), wrap(heading - self.robot.pose()[2])
 
     def step(self, action: int) -> int:
         """Execute action j (turn to j pi/4, drive step, stop); robot-wall contact points seen."""
