@@ -1,0 +1,245 @@
+"""Top-view frames and GIF animations of a trial's episodes (``pcnav animate``).
+
+:class:`TopView` draws a world once (:func:`pcnav.plots.plot_world`) and then moves a
+few artists per frame: the robot (a disc with a heading tick), its trail, and a faint
+greedy action field in the background (one arrow per place cell, along the heading of
+its greedy action). The Gymnasium environment renders through it too.
+
+:func:`animate_trial` turns a stored trial (``pcnav.results.ResultStore``) into a GIF,
+one frame per action, long episodes subsampled to ``frames_per_episode`` frames.
+
+The store keeps one snapshot per trial, taken after episode 1 and the replay phase
+that follows it: that is exactly the greedy field episode 2 starts from. Episode 1
+starts from zero weights (no field to draw); episodes 3 and 4 show the same
+snapshot, and their titles say so.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.animation import PillowWriter
+from matplotlib.patches import Circle
+
+from pcnav.errors import PcnavError
+from pcnav.plots import PATH_COLORS, plot_world
+
+HEADINGS = np.arange(8) * np.pi / 4
+"""theta_j of the 8 allocentric actions (rad)."""
+
+POINT_ROBOT_DRAWN_RADIUS = 0.03
+"""The point robot has no body; it is drawn as a disc of this radius (m)."""
+
+
+class AnimationError(PcnavError):
+    """A results folder, trial, world or budget that cannot be animated."""
+
+
+class TopView:
+    """A world seen from above, with a robot, its trail and an optional greedy field.
+
+    world: a ``pcnav.sim.world.World``; robot_radius: radius of the robot's disc (m);
+    cells: (N, 2) place-cell centres (m), needed for :meth:`show_field`; dpi: pixels per
+    inch of :meth:`rgb` (the figure is 4.4 x 5.4 inches).
+    """
+
+    def __init__(self, world, robot_radius: float, cells: np.ndarray | None = None,
+                 dpi: int = 80):
+        self.fig, self.ax = plot_world(world)
+        self.dpi = dpi
+        self.fig.set_dpi(dpi)
+        self.cells = None if cells is None else np.asarray(cells, dtype=float)
+        self._field = None
+        spacing = 0.1
+        if self.cells is not None and len(self.cells) > 1:
+            gaps = np.diff(np.unique(self.cells[:, 0]))
+            spacing = float(gaps.min()) if len(gaps) else spacing
+        self._arrow = 0.6 * spacing  # arrow length (m): shorter than the gap between cells
+        (self._trail,) = self.ax.plot([], [], "-", color="tab:blue", linewidth=1.4, zorder=4)
+        self._robot = Circle((0.0, 0.0), robot_radius, facecolor="tab:purple", edgecolor="black",
+                             linewidth=0.8, zorder=7)
+        self.ax.add_patch(self._robot)
+        (self._heading,) = self.ax.plot([], [], "-", color="black", linewidth=1.5, zorder=8)
+        self._radius = robot_radius
+
+    def show_field(self, greedy: np.ndarray | None, learned: np.ndarray | None = None) -> None:
+        """Draw the greedy action of every place cell as a faint arrow (None: no field).
+
+        greedy: (N,) action index per cell; learned: (N,) bool, the cells whose weights
+        were ever updated (the others have no preference and get no arrow).
+        """
+        if self._field is not None:
+            self._field.remove()
+            self._field = None
+        if greedy is None:
+            return
+        if self.cells is None:
+            raise ValueError("TopView: a greedy field needs the place-cell centres")
+        keep = np.ones(len(self.cells), bool) if learned is None else np.asarray(learned, bool)
+        theta = HEADINGS[np.asarray(greedy)[keep]]
+        centres = self.cells[keep]
+        self._field = self.ax.quiver(
+            centres[:, 0], centres[:, 1], self._arrow * np.cos(theta), self._arrow * np.sin(theta),
+            angles="xy", scale_units="xy", scale=1.0, pivot="middle", color="tab:gray",
+            alpha=0.35, width=0.004, zorder=1)
+
+    def show(self, trail: np.ndarray, heading: float, title: str,
+             color: str = "tab:blue") -> None:
+        """Put the robot at the end of ``trail`` ((K, 2) positions, m) facing ``heading``
+        (rad), the trail drawn in ``color``, and set the title."""
+        trail = np.asarray(trail, dtype=float).reshape(-1, 2)
+        x, y = trail[-1]
+        self._trail.set_data(trail[:, 0], trail[:, 1])
+        self._trail.set_color(color)
+        self._robot.center = (x, y)
+        tip = 1.6 * self._radius
+        self._heading.set_data([x, x + tip * np.cos(heading)], [y, y + tip * np.sin(heading)])
+        self.ax.set_title(title, fontsize=9)
+
+    def rgb(self) -> np.ndarray:
+        """(H, W, 3) uint8: the current frame."""
+        self.fig.canvas.draw()
+        return np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
+
+
+def frame_indices(actions: int, cap: int) -> np.ndarray:
+    """Positions shown for an episode of ``actions`` actions: every one (actions + 1
+    frames) or, above ``cap`` frames, ``cap`` evenly spaced ones, first and last included.
+
+    Distinct and increasing, so no two frames of an episode are the same picture.
+    """
+    if cap < 2:
+        raise AnimationError(f"--frames-per-episode {cap}: must be >= 2")
+    n = min(actions + 1, cap)
+    if n == 1:
+        return np.zeros(1, dtype=np.int64)
+    return (np.arange(n) * actions) // (n - 1)
+
+
+def headings_along(xy: np.ndarray) -> np.ndarray:
+    """(K,) heading at each position of a trajectory (K, 2): that of the move that led
+    there (the robot turns to the action's heading, then drives); 0 at the start."""
+    moves = np.diff(xy, axis=0)
+    return np.concatenate([[0.0], np.arctan2(moves[:, 1], moves[:, 0])])
+
+
+@dataclass
+class TrialAnimation:
+    """What :func:`load_trial_animation` reads from a results folder."""
+
+    world: object
+    cells: np.ndarray
+    robot_radius: float
+    trial: object  # pcnav.runner.TrialResult
+
+
+def _choose(label: str, flag: str, wanted, available: list) -> object:
+    if wanted is None:
+        if len(available) != 1:
+            raise AnimationError(f"the results hold {len(available)} {label}s "
+                                 f"({', '.join(map(str, available))}): choose one with {flag}")
+        return available[0]
+    if wanted not in available:
+        raise AnimationError(f"{flag} {wanted}: no such {label} in the results "
+                             f"(stored: {', '.join(map(str, available))})")
+    return wanted
+
+
+def load_trial_animation(folder: str | Path, trial: int, world: str | None = None,
+                         budget: int | None = None) -> TrialAnimation:
+    """Read one trial, its world and its place cells from a results folder.
+
+    ``world``/``budget`` may be omitted when the folder holds only one. Raises
+    AnimationError (one line) for a missing folder or store, or an unknown
+    world, budget or trial; the world file the trial ran on must still exist.
+    """
+    from pcnav.config import from_dict
+    from pcnav.results import ResultStore
+    from pcnav.runner import Session
+
+    folder = Path(folder)
+    store_path = folder / "results.sqlite"
+    if not folder.is_dir():
+        raise AnimationError(f"{folder}: no such results folder")
+    if not store_path.is_file():
+        raise AnimationError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
+    with ResultStore(store_path) as store:
+        keys = store.stored_keys()
+        if not keys:
+            raise AnimationError(f"{store_path}: holds no trials yet")
+        name = _choose("world", "--world", world, sorted({w for w, _, _ in keys}))
+        rb = _choose("budget", "--budget", budget, sorted({b for w, b, _ in keys if w == name}))
+        trials = sorted(t for w, b, t in keys if (w, b) == (name, rb))
+        if trial not in trials:
+            raise AnimationError(f"--trial {trial}: no such trial of {name} RB={rb} "
+                                 f"(stored: {trials[0]}-{trials[-1]})")
+        result = store.load_trial(name, rb, trial)
+        cfg = from_dict(store.trial_config(name, rb, trial), f"{store_path} trial config")
+    session = Session(cfg)
+    for path in cfg.protocol.worlds:
+        if Path(path).is_file() and session.world(path).name == name:
+            robot = cfg.robot
+            radius = robot.body_radius if robot.shape == "body" else POINT_ROBOT_DRAWN_RADIUS
+            return TrialAnimation(world=session.world(path), cells=session.cells(path).centres,
+                                  robot_radius=radius, trial=result)
+    raise AnimationError(f"world {name}: none of the trial's world files is there any more "
+                         f"({', '.join(cfg.protocol.worlds)})")
+
+
+def _field_for(episode: int, snapshot: dict) -> tuple[np.ndarray | None, str]:
+    """The greedy field shown during ``episode`` (1-4) and the note for its title."""
+    if episode == 1 or "greedy" not in snapshot:
+        return None, "weights start at 0"
+    note = "greedy field after ep. 1 + replay"
+    return snapshot["greedy"], note if episode == 2 else f"{note} (stored snapshot)"
+
+
+def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
+                  frames_per_episode: int = 100, dpi: int = 80) -> int:
+    """Write the GIF of a trial's episodes to ``out``; returns the number of frames.
+
+    Frames: for each episode, :func:`frame_indices` of its true trajectory. The file
+    appears whole or not at all (written beside ``out``, then renamed).
+    """
+    out = Path(out)
+    if out.suffix.lower() != ".gif":
+        raise AnimationError(f"--out {out}: must be a .gif file")
+    if not out.resolve().parent.is_dir():
+        raise AnimationError(f"--out {out}: no such folder {out.resolve().parent}")
+    if not fps > 0:
+        raise AnimationError(f"--fps {fps}: must be > 0")
+    plan = [frame_indices(ep.actions, frames_per_episode) for ep in data.trial.episodes]
+    result = data.trial
+    view = TopView(data.world, data.robot_radius, data.cells, dpi=dpi)
+    snapshot = result.snapshot
+    learned = snapshot["value"] != 0 if "value" in snapshot else None
+    fd, tmp = tempfile.mkstemp(dir=out.resolve().parent, prefix=f".{out.stem}.", suffix=".gif")
+    os.close(fd)
+    frames = 0
+    try:
+        writer = PillowWriter(fps=fps)
+        with writer.saving(view.fig, tmp, dpi):
+            for ep, shown in zip(result.episodes, plan, strict=True):
+                greedy, note = _field_for(ep.episode, snapshot)
+                view.show_field(greedy, learned)
+                xy = ep.true_xy
+                headings = headings_along(xy)
+                end = "goal" if ep.reached_goal else "capped"
+                for i in shown:
+                    # The action count in the title keeps every frame distinct: Pillow
+                    # merges identical consecutive frames, which would change the count.
+                    view.show(xy[:i + 1], headings[i], color=PATH_COLORS[(ep.start - 1) % 4],
+                              title=f"{result.world} RB={result.budget:g} trial {result.trial}: "
+                                    f"episode {ep.episode} (start {ep.start}), action "
+                                    f"{i}/{ep.actions} ({end})\n{note}")
+                    writer.grab_frame()
+                    frames += 1
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return frames

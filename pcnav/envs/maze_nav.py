@@ -1,0 +1,206 @@
+"""``pcnav/MazeNav-v0``: the paper's navigation task as a Gymnasium environment.
+
+The robot of :class:`pcnav.sim.simulator.Simulator` (one PyBullet client per
+environment, kinematic or dynamic motion as ``robot.motion`` says) in a maze; the
+agent picks one of the 8 allocentric actions (action j: turn to heading j pi/4, drive
+0.08 m, stop) until it reaches the goal region or the step cap.
+
+- Actions: ``Discrete(8)``. ``info["action_mask"]`` is the (8,) int8 mask of the
+  actions that are free (1) or would hit a wall (0), the same ray-cast rule the
+  learner of ``pcnav run`` uses. An action the mask forbids is not executed: the robot
+  stays where it is, the step counts toward the cap, and ``info["blocked"]`` is True.
+- Observation: the pose the robot reports, (x, y, heading) as a float32 Box (m, m,
+  rad in [-pi, pi]; odometry in dynamic mode, clipped to the arena). With
+  ``place_cells=True`` it is a Dict instead: ``"pose"`` that Box and ``"place_cells"``
+  the (N,) float32 normalised activations P of the place cells at that pose (MODEL.md
+  section 2; zeros for inactive cells). A Dict keeps the two parts self-describing;
+  ``gymnasium.wrappers.FlattenObservation`` turns it into one (3 + N,) Box.
+- Reward 1 on reaching the goal (the TRUE position within the goal radius), else 0.
+  ``terminated`` at the goal; ``truncated`` after ``max_actions`` actions
+  (``protocol.max_actions``, 4000, by default).
+- ``reset(seed=..., options={"start": k, "world": path})``: start k (1-based, the
+  world's starts in order; default: one drawn from ``self.np_random``), heading 0;
+  ``"world"`` swaps in another world file for this and later episodes (same arena,
+  so the observation space holds; the place cells stay those of the first world).
+- ``render_mode="rgb_array"``: :meth:`render` returns the top view, (H, W, 3) uint8.
+
+Every random draw comes from the generator made at reset (``self.np_random``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from pcnav.config import Config, RobotConfig, load_config
+from pcnav.core.place_cells import PlaceCells
+from pcnav.errors import PcnavError
+from pcnav.geometry import Footprint
+from pcnav.sim.simulator import Simulator
+from pcnav.sim.world import World, load_world
+from pcnav.sim.worldgen import generate_world
+
+
+class EnvError(PcnavError, ValueError):
+    """A world, start or option the environment cannot use."""
+
+
+class MazeNavEnv(gym.Env):
+    """The maze navigation task (see the module docstring for the full contract).
+
+    world: a world file (pcnav TOML or the authors' XML), a ``World``, or None for the
+    open arena of ``config.world`` (the paper's M000); config: a ``pcnav.config.Config``,
+    a TOML config file, or None (every default); robot: replaces ``config.robot`` (e.g.
+    ``RobotConfig(motion="dynamic", shape="body")``); place_cells: add the place-cell
+    activations to the observation; max_actions: the step cap (None:
+    ``config.protocol.max_actions``); render_mode: None or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, world: str | Path | World | None = None,
+                 config: Config | str | Path | None = None, *, robot: RobotConfig | None = None,
+                 place_cells: bool = False, max_actions: int | None = None,
+                 render_mode: str | None = None):
+        cfg = config if isinstance(config, Config) else load_config(config)
+        if robot is not None:
+            cfg = dataclasses.replace(cfg, robot=robot)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise EnvError(f"render_mode {render_mode!r}: must be None or 'rgb_array'")
+        self.cfg = cfg
+        self.render_mode = render_mode
+        self.max_actions = cfg.protocol.max_actions if max_actions is None else int(max_actions)
+        if self.max_actions < 1:
+            raise EnvError(f"max_actions {self.max_actions}: must be >= 1")
+        self._footprint = Footprint.of(cfg.robot)
+        self.world = self._load(world)
+        self.cells = self._place_cells(self.world)
+        self._with_cells = bool(place_cells)
+        self._sim: Simulator | None = Simulator(self.world, cfg.robot)
+        self._view = None
+
+        x0, x1, y0, y1 = self.world.arena
+        pose = spaces.Box(low=np.array([x0, y0, -np.pi], dtype=np.float32),
+                          high=np.array([x1, y1, np.pi], dtype=np.float32), dtype=np.float32)
+        self._pose_space = pose
+        self.observation_space = pose if not place_cells else spaces.Dict(
+            {"pose": pose,
+             "place_cells": spaces.Box(0.0, 1.0, shape=(len(self.cells),), dtype=np.float32)})
+        self.action_space = spaces.Discrete(8)
+        self._worlds: dict[str, World] = {}
+        self._start = 1
+        self._actions = 0
+        self._trail: list[np.ndarray] = []
+
+    # ------------------------------------------------------------------ worlds
+    def _load(self, world: str | Path | World | None) -> World:
+        if isinstance(world, World):
+            return world
+        robot = self.cfg.robot
+        if world is None:
+            return generate_world(0, seed=0, cfg=self.cfg.world, footprint=self._footprint,
+                                  step=robot.step, name="M000")
+        return load_world(world, defaults=self.cfg.world, footprint=self._footprint,
+                          step=robot.step)
+
+    def _place_cells(self, world: World) -> PlaceCells:
+        """The config's layout; a world that names its own layout uses that (as pcnav run)."""
+        layout = self.cfg.place_cells
+        if layout.layout == "uniform" and world.place_cells:
+            layout = self.cfg.replace("place_cells", layout=world.place_cells).place_cells
+        base = Path(world.source).parent if world.source else None
+        return PlaceCells.from_config(layout, world.arena, base_dir=base)
+
+    def _switch_world(self, path: str | Path) -> None:
+        key = str(path)
+        if key not in self._worlds:
+            world = self._load(path)
+            if tuple(world.arena) != tuple(self.world.arena):
+                raise EnvError(f"options['world'] {path}: arena {tuple(world.arena)} differs "
+                               f"from this environment's {tuple(self.world.arena)}")
+            self._worlds[key] = world
+        if self._worlds[key] is not self.world:
+            self.world = self._worlds[key]
+            self._sim.load_world(self.world)
+            self._view = None
+
+    # ------------------------------------------------------------------ the API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if self._sim is None:
+            raise EnvError("MazeNavEnv: reset() after close()")
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"start", "world"})
+        if unknown:
+            raise EnvError(f"options[{unknown[0]!r}]: unknown option (known: start, world)")
+        if options.get("world") is not None:
+            self._switch_world(options["world"])
+        n_starts = len(self.world.starts)
+        start = options.get("start")
+        if start is None:
+            start = int(self.np_random.integers(n_starts)) + 1
+        elif isinstance(start, bool) or not isinstance(start, int | np.integer) \
+                or not 1 <= start <= n_starts:
+            raise EnvError(f"options['start'] {start!r}: must be an integer in 1..{n_starts}")
+        self._start = int(start)
+        self._sim.reset(self.world.starts[self._start - 1], heading=0.0)
+        self._actions = 0
+        self._trail = [self._sim.true_pose()[:2]]
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise EnvError(f"action {action!r}: must be an integer in 0..7")
+        action = int(action)
+        free = self._sim.action_mask()
+        blocked = not free[action]
+        contacts = 0 if blocked else self._sim.step(action)
+        self._actions += 1
+        true_pose = self._sim.true_pose()
+        if not blocked:
+            self._trail.append(true_pose[:2])
+        reached = self.world.at_goal(true_pose[:2])
+        truncated = not reached and self._actions >= self.max_actions
+        info = self._info()
+        info.update(contacts=int(contacts), blocked=blocked)
+        return self._observation(), float(reached), reached, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from pcnav.animation import POINT_ROBOT_DRAWN_RADIUS, TopView
+
+        if self._view is None:
+            robot = self.cfg.robot
+            radius = robot.body_radius if robot.shape == "body" else POINT_ROBOT_DRAWN_RADIUS
+            self._view = TopView(self.world, radius)
+        self._view.show(np.array(self._trail), self._sim.true_pose()[2],
+                        title=f"{self.world.name}: start {self._start}, action {self._actions}")
+        return self._view.rgb()
+
+    def close(self):
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None
+        self._view = None
+
+    # ------------------------------------------------------------------ helpers
+    def _observation(self):
+        pose = self._sim.pose()
+        low, high = self._pose_space.low, self._pose_space.high
+        obs = np.clip(pose.astype(np.float32), low, high)
+        if not self._with_cells:
+            return obs
+        activations = np.zeros(len(self.cells), dtype=np.float32)
+        idx, _, p = self.cells.activations(pose[:2])
+        activations[idx] = p
+        return {"pose": obs, "place_cells": activations}
+
+    def _info(self) -> dict:
+        return {"action_mask": self._sim.action_mask().astype(np.int8),
+                "true_pose": self._sim.true_pose().copy(), "start": self._start,
+                "actions": self._actions}
