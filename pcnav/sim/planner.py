@@ -26,6 +26,10 @@ MERGE_GRID = 1e-3
 OCTILE_MAX = math.sqrt(4.0 - 2.0 * math.sqrt(2.0))
 """Largest ratio of the octile norm to the Euclidean norm (at 22.5 degrees)."""
 
+MAX_NODES = 200_000
+"""A* gives up after expanding this many lattice nodes (about 30 s; the paper's mazes
+need < 1,000, a detour round a 1.5 m wall some 20,000)."""
+
 ARC_SEGMENTS = 4
 """Chords per quarter circle when a wall's rounded corners are drawn as a polygon."""
 
@@ -68,11 +72,19 @@ def _key(xy: np.ndarray) -> tuple[int, int]:
     return (round(float(xy[0]) / MERGE_GRID), round(float(xy[1]) / MERGE_GRID))
 
 
-def _astar(world, start_xy, footprint: Footprint, step: float) -> list[np.ndarray] | None:
-    """Positions of one shortest action sequence from start_xy into the goal region,
-    or None when the goal region cannot be reached."""
-    lat = Lattice(world, footprint, step)
+def _astar(world, start_xy, footprint: Footprint, step: float,
+           max_nodes: int) -> list[np.ndarray]:
+    """Positions of one shortest action sequence from start_xy into the goal region.
+
+    Raises WorldError when the goal region cannot be reached. The lattice is dense (1 mm
+    merging), so proving that by exhausting it could take millions of nodes: the walls'
+    own geometry is checked first (no robot passes where a point cannot), and the
+    search gives up after ``max_nodes`` expansions.
+    """
     start = np.asarray(start_xy, dtype=float).reshape(2)
+    where = f"{world.name}: start ({start[0]:g}, {start[1]:g}) cannot reach the goal"
+    euclidean_shortest(world, start, Footprint(radius=0.0, clearance=0.0, rays=1))
+    lat = Lattice(world, footprint, step)
     nodes: dict[tuple[int, int], tuple[np.ndarray, int, tuple[int, int] | None]] = {}
     k0 = _key(start)
     nodes[k0] = (start, 0, None)
@@ -84,6 +96,8 @@ def _astar(world, start_xy, footprint: Footprint, step: float) -> list[np.ndarra
         if k in closed:
             continue
         closed.add(k)
+        if len(closed) > max_nodes:
+            raise WorldError(f"{where} (no path within {max_nodes} lattice nodes)")
         xy, g, _ = nodes[k]
         if world.at_goal(xy):
             path = []
@@ -101,24 +115,22 @@ def _astar(world, start_xy, footprint: Footprint, step: float) -> list[np.ndarra
             nodes[nk] = (pos, g + 1, k)
             counter += 1
             heapq.heappush(heap, (g + 1 + lat.heuristic(pos), -(g + 1), counter, nk))
-    return None
+    raise WorldError(f"{where} (every lattice path is blocked)")
 
 
-def optimal_path(world, start_xy, footprint: Footprint, step: float = 0.08) -> np.ndarray:
+def optimal_path(world, start_xy, footprint: Footprint, step: float = 0.08, *,
+                 max_nodes: int = MAX_NODES) -> np.ndarray:
     """(M+1, 2) positions of one shortest action sequence from start_xy to the goal region (m).
 
     Raises WorldError when the goal region cannot be reached.
     """
-    path = _astar(world, start_xy, footprint, step)
-    if path is None:
-        x, y = np.asarray(start_xy, dtype=float)
-        raise WorldError(f"{world.name}: start ({x:g}, {y:g}) cannot reach the goal")
-    return np.array(path)
+    return np.array(_astar(world, start_xy, footprint, step, max_nodes))
 
 
-def min_actions(world, start_xy, footprint: Footprint, step: float = 0.08) -> int:
+def min_actions(world, start_xy, footprint: Footprint, step: float = 0.08, *,
+                max_nodes: int = MAX_NODES) -> int:
     """M: the fewest actions from start_xy into the goal region under the simulator's mask."""
-    return len(optimal_path(world, start_xy, footprint, step)) - 1
+    return len(optimal_path(world, start_xy, footprint, step, max_nodes=max_nodes)) - 1
 
 
 def inflated_walls(world, radius: float, arc_segments: int = ARC_SEGMENTS) -> list[np.ndarray]:
