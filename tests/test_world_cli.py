@@ -1,0 +1,81 @@
+"""``pcnav world generate|check|plot`` through the real entry point."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pcnav.cli import main
+
+REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
+
+
+def test_generate_is_deterministic_and_check_reads_it(tmp_path, capsys):
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    for out in (a, b):
+        assert main(["world", "generate", "--walls", "5", "--seed", "3", "--out", str(out),
+                     "--name", "W5"]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    capsys.readouterr()
+    assert main(["world", "check", str(a), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["world"] == "W5" and len(out["starts"]) == 4
+    for s in out["starts"]:
+        assert isinstance(s["min_actions"], int) and 0 < s["euclidean_m"] <= s["min_actions"] * 0.08
+    assert main(["world", "check", str(a), "--robot", "point"]) == 0
+    assert "min_actions" in capsys.readouterr().out
+
+
+def test_failures_exit_2_with_one_line_and_write_nothing(tmp_path, capsys):
+    out = tmp_path / "big.toml"
+    assert main(["world", "generate", "--walls", "500", "--seed", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pcnav: error: 500 walls") and err.count("\n") == 1
+    assert not out.exists() and not list(tmp_path.iterdir())
+    bad = tmp_path / "bad.toml"
+    bad.write_text("arena = [")
+    assert main(["world", "check", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pcnav: error: {bad}: not valid TOML") and err.count("\n") == 1
+
+
+def test_subprocess_error_has_no_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('arena = [-1.1, 1.1, -1.5, 1.5]\ngoal = [0.5, 1.0]\nstarts = []\nwalls = []\n')
+    run = subprocess.run([sys.executable, "-m", "pcnav", "world", "check", str(bad)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2
+    assert run.stderr == f"pcnav: error: {bad}: no start\n"
+
+
+def test_plot_writes_a_png(tmp_path, capsys):
+    world = Path(__file__).resolve().parents[1] / "worlds/M104.toml"
+    png = tmp_path / "m104.png"
+    assert main(["world", "plot", str(world), "--out", str(png), "--cells",
+                 "--robot", "point"]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "minimum actions" in capsys.readouterr().out
+
+
+def test_plot_world_composes_on_given_axes():
+    from matplotlib.figure import Figure
+
+    from pcnav.plots import plot_world
+    from pcnav.sim.world import load_world
+
+    w = load_world(Path(__file__).resolve().parents[1] / "worlds/M000.toml")
+    fig = Figure()
+    ax = fig.add_subplot()
+    f2, a2 = plot_world(w, ax=ax, cells=[[0.0, 0.0, 0.16]])
+    assert (f2, a2) == (fig, ax) and a2.get_xlim()[0] < -1.1
+
+
+@pytest.mark.skipif(not REF.is_dir(), reason="needs ../shared/reference/scs")
+@pytest.mark.parametrize("maze", ["open", "M104", "M204"])
+def test_check_reproduces_the_authors_numbers(maze, capsys):
+    assert main(["world", "check", str(REF / f"{maze}.xml"), "--robot", "point", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [s["min_actions"] for s in out["starts"]] == [32, 37, 23, 13]
+    assert out["starts"][0]["xy"] == [1.0, -1.4]
