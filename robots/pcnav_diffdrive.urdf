@@ -5,9 +5,10 @@
   The base frame sits on the wheel axle, midway between the wheels, at axle height
   (0.02 m above the floor); x points forward, y to the left, z up. Everything lies
   inside the chassis cylinder of radius 0.045 m, so the robot is a disc and turning
-  in place sweeps no new floor. The action mask checks a footprint of radius 0.05 m
-  ([robot] body_radius): 5 mm of skin on each side absorb the small sideways drift
-  of real wheels, which the mask's rays (parallel to the motion) cannot foresee.
+  in place sweeps no new floor. The action mask reserves a body of radius 0.05 m
+  ([robot] body_radius, 5 mm of skin) and casts its rays over +-0.07 m (body_radius +
+  margin), so the robot keeps 25 mm of sideways clearance for the small heading slips
+  of real wheels, which odometry cannot see.
 
   chassis  cylinder r 0.045, height 0.04, 0.005-0.045 m above the floor, 0.40 kg,
            centre of mass 0.015 m ahead of the axle (towards the caster) so that the

@@ -189,7 +189,11 @@ class DynamicRobot:
         return self._v, self._w
 
     def execute(self, action: int) -> int:
-        """Turn to heading theta_j, drive ``step`` on odometry, stop; robot-wall contact points."""
+        """Turn to heading theta_j, drive ``step`` on odometry, stop.
+
+        Returns the robot-wall contact points summed over the action's physics steps (a
+        robot pinned against a wall for the whole ``action_timeout`` counts ~1,000s).
+        """
         cfg, odo = self.cfg, self.odometry
         target = float(HEADINGS[action])
         contacts, steps = 0, self._max_steps

@@ -76,7 +76,8 @@ class Simulator:
         return (x, y), wrap(heading - self.robot.pose()[2])
 
     def step(self, action: int) -> int:
-        """Execute action j (turn to j pi/4, drive step, stop); robot-wall contact points seen."""
+        """Execute action j (turn to j pi/4, drive step, stop); robot-wall contact points seen
+        (dynamic: summed over the action's physics steps; kinematic: at the new position)."""
         return self.robot.execute(int(action))
 
     def pose(self) -> np.ndarray:
