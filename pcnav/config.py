@@ -88,6 +88,9 @@ class ReplayConfig:
     transition: Literal["centres", "one-step"] = param(
         "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (MODEL.md); "
         "'one-step' the point one robot step from p_i along the action (authors' simulator)")
+    actor_bound: float = param(
+        0.0, "replay clips the actor weights it changes to [-b, b] (bounded preferences); "
+        "0: unbounded (MODEL.md)", min=0.0)
     buffer_size: int = param(100_000, "'experience': online transitions kept (oldest dropped)",
                              min=1)
     priority_threshold: float = param(
@@ -343,7 +346,7 @@ def describe() -> str:
     lines = []
     for section in dataclasses.fields(Config):
         cls = typing.get_type_hints(Config)[section.name]
-        lines.append(f"[{section.name}]  # {cls.__doc__.strip()}")
+        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
         for f in dataclasses.fields(cls):
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
             lines.append(f"# {f.name} = {json.dumps(default)}  -- {f.metadata['doc']}")

@@ -16,7 +16,7 @@ from pcnav.core.experience import ExperienceBuffer, experience_replay
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
-from pcnav.core.replay import replay, replay_tables
+from pcnav.core.replay import replay, replay_reference, replay_tables
 from pcnav.core.strategies import (
     STRATEGIES,
     new_experience_buffer,
@@ -183,7 +183,8 @@ def test_experience_draws_transitions_uniformly():
 
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])
-def test_experience_kernel_equals_reference(rule):
+@pytest.mark.parametrize("bound", [0.0, 0.05])
+def test_experience_kernel_equals_reference(rule, bound):
     rng = np.random.default_rng(1)
     buffer = ExperienceBuffer(500)
     for _ in range(800):  # wraps around
@@ -197,7 +198,7 @@ def test_experience_kernel_equals_reference(rule):
     for reference in (False, True):
         ac = ActorCritic(50, LearningConfig(actor_rule=rule))
         ac.V[:] = np.linspace(0, 0.5, 50)
-        experience_replay(buffer, ac, 5000, seed=7, reference=reference)
+        experience_replay(buffer, ac, 5000, seed=7, bound=bound, reference=reference)
         results.append(ac)
     assert np.array_equal(results[0].V, results[1].V)
     assert np.array_equal(results[0].Q, results[1].Q)
@@ -245,14 +246,14 @@ def random_walk():
 
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])
-@pytest.mark.parametrize("step", [None, 0.08])
-def test_prioritized_kernel_equals_reference(random_walk, rule, step):
+@pytest.mark.parametrize("step, bound", [(None, 0.0), (0.08, 0.05)])
+def test_prioritized_kernel_equals_reference(random_walk, rule, step, bound):
     cells, matrix, goal = random_walk
     tables = replay_tables(matrix, cells, goal, 1e-4, step)
     results = []
     for reference in (False, True):
         ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
-        stats = prioritized_sweeping(tables, ac, 400, 1e-6, reference=reference)
+        stats = prioritized_sweeping(tables, ac, 400, 1e-6, bound, reference=reference)
         results.append((ac, stats))
     (ka, ks), (ra, rs) = results
     assert ks.events == rs.events == 400
@@ -296,3 +297,24 @@ def test_every_strategy_spends_the_budget_in_events(random_walk, strategy):
     stats = run_replay(cfg, matrix, buffer, cells, ac, goal, 3000, seed=1, step=0.08)
     assert stats.events == (0 if strategy == "none" else 3000)
     assert (ac.V != 0).any() == (strategy != "none")
+
+
+@pytest.mark.parametrize("rule", ["td", "policy-gradient"])
+def test_actor_bound_clips_replayed_actor_weights(random_walk, rule):
+    cells, matrix, goal = random_walk
+    cfg = ReplayConfig(actor_bound=0.05, transition="one-step")
+    results = []
+    for fn in (replay, replay_reference):
+        ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
+        ac.V[:] = np.linspace(0, 0.5, len(cells))
+        fn(matrix, cells, ac, goal, 20_000, cfg, 3, step=0.08)
+        results.append(ac)
+    assert np.array_equal(results[0].V, results[1].V)
+    assert np.array_equal(results[0].Q, results[1].Q)
+    q = results[0].Q
+    assert np.abs(q).max() == 0.05 and (np.abs(q) == 0.05).sum() > 10
+    unbounded = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
+    unbounded.V[:] = np.linspace(0, 0.5, len(cells))
+    replay(matrix, cells, unbounded, goal, 20_000, ReplayConfig(transition="one-step"), 3,
+           step=0.08)
+    assert np.abs(unbounded.Q).max() > 0.1

@@ -93,7 +93,7 @@ class ExperienceBuffer:
 
 @numba.njit(cache=True, error_model="numpy")
 def _experience_kernel(s_idx, s_p, s_len, actions, rewards, terminal, t_idx, t_p, t_len,
-                       V, Q, gamma, alpha_v, alpha_q, policy_gradient, budget, state):
+                       V, Q, gamma, alpha_v, alpha_q, policy_gradient, bound, budget, state):
     """``budget`` uniform draws from the buffer, one TD(0) update each."""
     n = actions.shape[0]
     ptr = np.zeros(2, dtype=np.int64)
@@ -108,10 +108,11 @@ def _experience_kernel(s_idx, s_p, s_len, actions, rewards, terminal, t_idx, t_p
             v_next = state_value(V, ptr, t_idx[k], t_p[k], 0)
         delta = rewards[k] + gamma * v_next - v_s
         learn(V, Q, 0, s_len[k], s_idx[k], s_p[k], actions[k], delta, alpha_v, alpha_q,
-              policy_gradient, pi)
+              policy_gradient, bound, pi)
 
 
-def _reference_loop(arrays, ac: ActorCritic, budget: int, state: np.ndarray) -> None:
+def _reference_loop(arrays, ac: ActorCritic, budget: int, bound: float,
+                    state: np.ndarray) -> None:
     """The kernel's loop, one statement for one, on Python lists and ints."""
     s_idx, s_p, s_len, actions, rewards, terminal, t_idx, t_p, t_len = (
         a.tolist() for a in arrays)
@@ -127,16 +128,17 @@ def _reference_loop(arrays, ac: ActorCritic, budget: int, state: np.ndarray) -> 
             v_next = state_value_reference(V, [0, t_len[k]], t_idx[k], t_p[k], 0)
         delta = rewards[k] + lc.gamma * v_next - v_s
         learn_reference(V, Q, 0, s_len[k], s_idx[k], s_p[k], actions[k], delta, lc.alpha_v,
-                        lc.alpha_q, lc.actor_rule == "policy-gradient")
+                        lc.alpha_q, lc.actor_rule == "policy-gradient", bound)
     ac.V[:] = V
     ac.Q[:] = Q
     state[:] = s
 
 
 def experience_replay(buffer: ExperienceBuffer, actor_critic: ActorCritic, budget: int,
-                      seed: int, reference: bool = False) -> ReplayStats:
+                      seed: int, bound: float = 0.0, reference: bool = False) -> ReplayStats:
     """Replay ``budget`` transitions drawn uniformly from ``buffer``; updates V/Q in place.
 
+    bound > 0: actor weights clipped to [-bound, bound] after each update.
     reference=True runs the plain-Python loop (slow; for tests). An empty buffer
     gives no event.
     """
@@ -147,12 +149,13 @@ def experience_replay(buffer: ExperienceBuffer, actor_critic: ActorCritic, budge
     state = seed_state(seed)
     if budget > 0 and len(buffer):
         if reference:
-            _reference_loop(buffer.arrays(), actor_critic, int(budget), state)
+            _reference_loop(buffer.arrays(), actor_critic, int(budget), float(bound), state)
         else:
             lc = actor_critic.cfg
             _experience_kernel(*buffer.arrays(), actor_critic.V, actor_critic.Q,
                                float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-                               lc.actor_rule == "policy-gradient", int(budget), state)
+                               lc.actor_rule == "policy-gradient", float(bound), int(budget),
+                               state)
         stats.events = stats.sequences = int(budget)
         stats.mean_sequence_length = 1.0
     stats.seconds = time.perf_counter() - start

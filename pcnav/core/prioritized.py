@@ -136,7 +136,7 @@ def _delta(V, m, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_
 @numba.njit(cache=True, error_model="numpy")
 def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p, next_ptr,
                   next_idx, next_p, source, eligible, pred_ptr, pred_pairs, V, Q, gamma,
-                  alpha_v, alpha_q, policy_gradient, theta, budget):
+                  alpha_v, alpha_q, policy_gradient, bound, theta, budget):
     """The prioritised-sweeping loop; updates V and Q in place; returns the events."""
     n_pairs = targets.shape[0]
     heap = np.empty(n_pairs, dtype=np.int64)
@@ -157,7 +157,7 @@ def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p,
         d = _delta(V, m, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_idx,
                    next_p, gamma)
         learn(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], d, alpha_v,
-              alpha_q, policy_gradient, pi)
+              alpha_q, policy_gradient, bound, pi)
         events += 1
         for m2 in range(row_ptr[i], row_ptr[i + 1]):
             if eligible[m2]:
@@ -174,7 +174,7 @@ def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p,
 
 
 # ------------------------------------------------------- plain-Python reference
-def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int) -> int:
+def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int, bound: float) -> int:
     """The same events with a plain list of priorities (None: not queued), scanned for
     the maximum at every event."""
     V, Q = ac.V.tolist(), ac.Q.tolist()
@@ -206,7 +206,8 @@ def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int) -> int:
         priority[m] = None
         i = t["source"][m]
         learn_reference(V, Q, t["act_ptr"][i], t["act_ptr"][i + 1], t["act_idx"], t["act_p"],
-                        t["actions"][m], delta(m), lc.alpha_v, lc.alpha_q, policy_gradient)
+                        t["actions"][m], delta(m), lc.alpha_v, lc.alpha_q, policy_gradient,
+                        bound)
         events += 1
         for m2 in range(t["row_ptr"][i], t["row_ptr"][i + 1]):
             requeue(m2)
@@ -218,10 +219,12 @@ def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int) -> int:
 
 
 def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget: int,
-                         theta: float, reference: bool = False) -> ReplayStats:
+                         theta: float, bound: float = 0.0,
+                         reference: bool = False) -> ReplayStats:
     """At most ``budget`` prioritised-sweeping events on the tables' pairs; updates V/Q.
 
-    theta: the priority threshold (>= 0). Deterministic: no random draw at all.
+    theta: the priority threshold (>= 0); bound > 0: actor weights clipped to
+    [-bound, bound] after each update. Deterministic: no random draw at all.
     reference=True runs the plain-Python loop (slow; for tests).
     """
     start = time.perf_counter()
@@ -233,14 +236,14 @@ def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget
         arrays = {name: getattr(tables, name).tolist() for name in ReplayTables._fields}
         arrays.update(source=model.source.tolist(), eligible=model.eligible.tolist(),
                       pred_ptr=model.pred_ptr.tolist(), pred_pairs=model.pred_pairs.tolist())
-        events = _reference_loop(arrays, actor_critic, float(theta), int(budget))
+        events = _reference_loop(arrays, actor_critic, float(theta), int(budget), float(bound))
     else:
         events = int(_sweep_kernel(
             tables.row_ptr, tables.targets, tables.actions, tables.goal_cell, tables.act_ptr,
             tables.act_idx, tables.act_p, tables.next_ptr, tables.next_idx, tables.next_p,
             model.source, model.eligible, model.pred_ptr, model.pred_pairs, actor_critic.V,
             actor_critic.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-            lc.actor_rule == "policy-gradient", float(theta), int(budget)))
+            lc.actor_rule == "policy-gradient", float(bound), float(theta), int(budget)))
     stats = ReplayStats(events=events, sequences=events,
                         mean_sequence_length=1.0 if events else 0.0,
                         converged=events < budget)

@@ -217,9 +217,10 @@ def state_value(V, ptr, idx, p, row):
 
 
 @numba.njit(inline="always")
-def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, pi):
+def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, bound, pi):
     """The online TD(0) update (ActorCritic.update) for the state idx[s0:s1], p[s0:s1]
-    after action a with TD error delta; pi (8,) is scratch space."""
+    after action a with TD error delta; then, if bound > 0, the actor weights it changed
+    are clipped to [-bound, bound]. pi (8,) is scratch space."""
     if policy_gradient:
         for b in range(8):
             q = 0.0
@@ -240,10 +241,14 @@ def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, pi)
         for n in range(s0, s1):
             for b in range(8):
                 Q[idx[n], b] += g * p[n] * pi[b]
+                if bound > 0.0:
+                    Q[idx[n], b] = min(max(Q[idx[n], b], -bound), bound)
     else:
         g = alpha_q * delta
         for n in range(s0, s1):
             Q[idx[n], a] += g * p[n]
+            if bound > 0.0:
+                Q[idx[n], a] = min(max(Q[idx[n], a], -bound), bound)
     g = alpha_v * delta
     for n in range(s0, s1):
         V[idx[n]] += g * p[n]
@@ -252,7 +257,7 @@ def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, pi)
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
                    startable, next_ptr, next_idx, next_p, V, Q, gamma, alpha_v, alpha_q,
-                   policy_gradient, budget, max_length, state, ends):
+                   policy_gradient, bound, budget, max_length, state, ends):
     """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
     n_start = startable.shape[0]
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
@@ -286,7 +291,7 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
             else:
                 delta = gamma * state_value(V, next_ptr, next_idx, next_p, m) - v_s
             learn(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
-                  alpha_v, alpha_q, policy_gradient, pi)
+                  alpha_v, alpha_q, policy_gradient, bound, pi)
             events += 1
             length += 1
             in_sequence[j] = sequences
@@ -344,18 +349,20 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
         if len(tables.startable):
             ends = np.zeros(len(END_RULES), dtype=np.int64)
             stats.events, stats.sequences = events_fn(
-                tables, actor_critic, int(budget), int(cfg.max_sequence_events), state, ends)
+                tables, actor_critic, int(budget), int(cfg.max_sequence_events),
+                float(cfg.actor_bound), state, ends)
             stats.ends = dict(zip(END_RULES, (int(e) for e in ends), strict=True))
             stats.mean_sequence_length = stats.events / stats.sequences
     stats.seconds = time.perf_counter() - start
     return stats
 
 
-def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
+def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
+                   ends):
     lc = ac.cfg
     events, sequences = _replay_kernel(
         *tables, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-        lc.actor_rule == "policy-gradient", budget, max_length, state, ends)
+        lc.actor_rule == "policy-gradient", bound, budget, max_length, state, ends)
     return int(events), int(sequences)
 
 
@@ -382,7 +389,8 @@ def state_value_reference(V, ptr, idx, p, row) -> float:
     return v
 
 
-def learn_reference(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient) -> None:
+def learn_reference(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient,
+                    bound) -> None:
     """:func:`learn` on Python lists (V: list, Q: list of 8-lists), one statement for one."""
     if policy_gradient:
         pi = [0.0] * 8
@@ -404,16 +412,21 @@ def learn_reference(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gra
             row = Q[idx[n]]
             for b in range(8):
                 row[b] += g * p[n] * pi[b]
+                if bound > 0.0:
+                    row[b] = min(max(row[b], -bound), bound)
     else:
         g = alpha_q * delta
         for n in range(s0, s1):
             Q[idx[n]][a] += g * p[n]
+            if bound > 0.0:
+                Q[idx[n]][a] = min(max(Q[idx[n]][a], -bound), bound)
     g = alpha_v * delta
     for n in range(s0, s1):
         V[idx[n]] += g * p[n]
 
 
-def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, state, ends):
+def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
+                      ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
     (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
      startable, next_ptr, next_idx, next_p) = (t.tolist() for t in tables)
@@ -453,7 +466,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
             else:
                 delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p, m) - v_s
             learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
-                            alpha_v, alpha_q, policy_gradient)
+                            alpha_v, alpha_q, policy_gradient, bound)
             events += 1
             length += 1
             in_sequence[j] = sequences

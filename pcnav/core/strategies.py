@@ -14,8 +14,10 @@ pair and one TD(0) learning update with the online rule.
 - ``prioritized``: prioritised sweeping over the path matrix's pairs
   (:mod:`pcnav.core.prioritized`).
 
-``[replay] transition = 'one-step'`` makes every path-matrix-based strategy learn
-from transitions one robot step long (s' one step from p_i along the action).
+Remedies for robots stuck after replay (see pcnav.analysis): ``[replay] transition =
+'one-step'`` makes every path-matrix-based strategy learn from transitions one robot
+step long (s' one step from p_i along the action); ``[replay] actor_bound = b > 0``
+clips every actor weight a replay event changes to [-b, b].
 """
 
 from __future__ import annotations
@@ -65,11 +67,12 @@ def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: Experienc
     if strategy == "experience":
         if experience is None:
             raise ValueError("replay strategy 'experience' needs an experience buffer")
-        return experience_replay(experience, actor_critic, budget, seed)
+        return experience_replay(experience, actor_critic, budget, seed, cfg.actor_bound)
     if strategy == "prioritized":
         tables = replay_tables(path_matrix, cells, goal, cfg.threshold,
                                transition_step(cfg, step))
-        return prioritized_sweeping(tables, actor_critic, budget, cfg.priority_threshold)
+        return prioritized_sweeping(tables, actor_critic, budget, cfg.priority_threshold,
+                                    cfg.actor_bound)
     if strategy == "max-connection":
         path_matrix = path_matrix.strongest_only()
     return replay(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step)

@@ -1,0 +1,104 @@
+"""Analyses beyond the paper: why robots get stuck after replay.
+
+:func:`learner_before_episode` reruns one stored trial (same seeds, same code path as
+``Session.run_trial``) up to the start of one episode, and checks the rerun against
+the stored episodes, so the learner it returns is the one that episode ran with.
+:func:`stuck_figure` draws a capped episode: its trajectory, the positions it
+visited most, and the greedy action of every place cell around them (the argmax of
+the actor's preferences at the cell centre), which shows the cells whose greedy
+actions point at each other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
+from pcnav.geometry import HEADINGS
+from pcnav.plots import new_axes, plot_world
+from pcnav.report import format_budget
+from pcnav.runner import Session, run_episode, trial_seed
+
+
+@dataclass
+class EpisodeStart:
+    """The learner and path matrix at the start of ``episode`` (1-based) of a trial."""
+
+    learner: ActorCritic
+    path_matrix: PathMatrix
+    episode: int
+    record: dict  # what run_episode returned for that episode (run once more)
+
+
+def learner_before_episode(session: Session, world_path: str, budget: int, trial: int,
+                           episode: int, stored_actions: list[int] | None = None) -> EpisodeStart:
+    """Rerun a trial up to ``episode``, run that episode too, and return the learner as it
+    was before it. stored_actions: the stored actions per episode, checked against the
+    rerun (a ValueError if they differ: the trial is not reproducible with this code)."""
+    cfg = session.cfg
+    world, cells = session.world(world_path), session.cells(world_path)
+    sim = session.simulator(world_path)
+    rng = np.random.default_rng(trial_seed(cfg.protocol.seed, world.name, budget, trial))
+    learner = ActorCritic(len(cells.centres), cfg.learning)
+    path_matrix = new_path_matrix(cells, world.segments(), cfg.robot.step * 1.5, cfg.replay)
+    experience = new_experience_buffer(cfg.replay)
+    for k, start_xy in enumerate(world.starts[:episode]):
+        before = (learner.V.copy(), learner.Q.copy())
+        record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
+                             cfg.protocol.max_actions, rng, experience)
+        if stored_actions is not None and record["actions"] != stored_actions[k]:
+            raise ValueError(f"{world.name} RB={budget} trial {trial} episode {k + 1}: rerun "
+                             f"took {record['actions']} actions, stored {stored_actions[k]}")
+        if k + 1 == episode:
+            learner.V, learner.Q = before
+            return EpisodeStart(learner, path_matrix, episode, record)
+        run_replay(cfg.replay, path_matrix, experience, cells, learner, world.goal, budget,
+                   seed=int(rng.integers(2**63)), step=cfg.robot.step)
+    raise ValueError(f"episode {episode}: a trial has episodes 1-{len(world.starts)}")
+
+
+def oscillation(xy: np.ndarray, tail: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct positions of the last ``tail`` steps of a trajectory (K, 2), rounded to
+    1 mm, and how often each was visited: (M, 2) positions, (M,) counts, most first."""
+    points, counts = np.unique(np.round(xy[-tail:], 3), axis=0, return_counts=True)
+    order = np.argsort(-counts, kind="stable")
+    return points[order], counts[order]
+
+
+def stuck_figure(session: Session, world_path: str, budget: int, trial: int, start: EpisodeStart,
+                 *, radius: float = 0.35, fig: Figure | None = None,
+                 ax: Any = None) -> tuple[Figure, Any]:
+    """A capped episode: trajectory, most-visited positions, and the greedy actions of
+    the cells within ``radius`` (m) of where it ended, as arrows at the cell centres."""
+    world, cells = session.world(world_path), session.cells(world_path)
+    fig, ax = new_axes(fig, ax, size=(6.0, 7.0))
+    plot_world(world, fig=fig, ax=ax)
+    xy = start.record["true_xy"]
+    ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", linewidth=0.8, alpha=0.6,
+            label=f"episode {start.episode}: {start.record['actions']} actions (capped)")
+    points, counts = oscillation(xy)
+    top = points[:3]
+    ax.scatter(top[:, 0], top[:, 1], s=60, facecolor="none", edgecolor="red", zorder=7,
+               label="most visited in the last 400 steps: " + ", ".join(map(str, counts[:3])))
+    near = np.flatnonzero(np.linalg.norm(cells.centres - top[0], axis=1) < radius)
+    greedy = start.learner.greedy_actions()[near]
+    preferred = start.learner.Q[near].max(axis=1)
+    u, v = np.cos(HEADINGS[greedy]), np.sin(HEADINGS[greedy])
+    shown = preferred > 0
+    ax.quiver(cells.centres[near[shown], 0], cells.centres[near[shown], 1], u[shown], v[shown],
+              preferred[shown], cmap="viridis", scale=25, width=0.006, zorder=8)
+    ax.plot(cells.centres[near, 0], cells.centres[near, 1], ".", color="tab:purple",
+            markersize=3, zorder=8, label="cell centres (arrow: greedy action, colour: Q)")
+    centre = top[0]
+    ax.set_xlim(centre[0] - radius, centre[0] + radius)
+    ax.set_ylim(centre[1] - radius, centre[1] + radius)
+    ax.set_title(f"{world.name}, RB = {format_budget(budget)}, trial {trial}, "
+                 f"episode {start.episode}: capped")
+    ax.legend(loc="upper center", fontsize=7, bbox_to_anchor=(0.5, -0.08), frameon=False)
+    return fig, ax
