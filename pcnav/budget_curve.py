@@ -1,0 +1,204 @@
+"""The budget curve: median extra step ratio of episodes 2-4 against the replay budget,
+one line per replay strategy.
+
+A budget-curve config is an ordinary experiment config whose ``[replay] strategies``
+lists the strategies to compare (empty: every strategy). Each strategy is one
+ordinary, resumable sweep (``pcnav.experiment.run_sweep``) into ``OUT/<strategy>/``
+with ``[replay] strategy`` set to it, so every stored result keeps the identity
+checks of ``pcnav run``; trials of different strategies share their seeds (common
+random numbers: episode 1 is the same for every strategy). Then, from whatever is
+stored in those folders:
+
+- ``budget_curve.csv`` / ``budget_curve.md``: per world, strategy and budget, the
+  median extra step ratio of episodes 2-4 (starts 2-4 pooled) with its quartiles,
+  the number of episodes and how many were capped;
+- ``budget_curve.png``: one panel per world, median against budget (log axis; budget
+  0 drawn at the left edge), one line per strategy with its interquartile band.
+
+    python -m pcnav.budget_curve experiments/budget_curve.toml --out results/budget_curve \\
+        [--workers N] [--trials N] [--strategy S]... [--set section.key=value]...
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from pcnav.config import Config, load_config
+from pcnav.core.strategies import STRATEGIES
+from pcnav.errors import PcnavError
+from pcnav.experiment import run_sweep
+from pcnav.report import format_budget
+from pcnav.results import ResultStore
+
+NEAR_OPTIMAL = 0.5
+"""The reading's threshold: median extra step ratio at or below this is near-optimal."""
+
+COLUMNS = ("world", "strategy", "budget", "median", "q1", "q3", "episodes", "capped")
+
+
+def strategies_of(cfg: Config) -> list[str]:
+    return list(cfg.replay.strategies) or list(STRATEGIES)
+
+
+def run_budget_curve(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
+                     workers: int | None = None, progress: bool = True) -> list[Path]:
+    """Run (or resume) every strategy's sweep, then write the table and the figure."""
+    out_dir = Path(out_dir)
+    for strategy in strategies_of(cfg):
+        print(f"--- strategy {strategy}", flush=True)
+        run_sweep(cfg.replace("replay", strategy=strategy, strategies=[]), out_dir / strategy,
+                  source=source, workers=workers, figures=False, progress=progress)
+    return write_budget_curve(out_dir, strategies_of(cfg))
+
+
+def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
+    """The table: one row per world x strategy x budget stored under ``out_dir``."""
+    rows = []
+    for strategy in strategies:
+        database = Path(out_dir) / strategy / "results.sqlite"
+        if not database.is_file():
+            continue
+        store = ResultStore(database)
+        try:
+            episodes = [r for r in store.episode_rows() if r["episode"] >= 2]
+        finally:
+            store.close()
+        groups: dict[tuple[str, int], list[dict]] = {}
+        for r in episodes:
+            groups.setdefault((r["world"], int(r["budget"])), []).append(r)
+        for (world, budget), group in groups.items():
+            ratios = np.array([r["extra_step_ratio"] for r in group])
+            q1, median, q3 = np.percentile(ratios, [25, 50, 75])
+            rows.append({"world": world, "strategy": strategy, "budget": budget,
+                         "median": float(median), "q1": float(q1), "q3": float(q3),
+                         "episodes": len(group), "capped": sum(bool(r["capped"]) for r in group)})
+    return sorted(rows, key=lambda r: (r["world"], strategies.index(r["strategy"]), r["budget"]))
+
+
+def smallest_near_optimal_budget(rows: list[dict], world: str, strategy: str) -> int | None:
+    """The smallest budget whose median is <= NEAR_OPTIMAL (None: never reached)."""
+    budgets = [r["budget"] for r in rows if (r["world"], r["strategy"]) == (world, strategy)
+               and r["median"] <= NEAR_OPTIMAL]
+    return min(budgets) if budgets else None
+
+
+def curve_markdown(rows: list[dict]) -> str:
+    budgets = sorted({r["budget"] for r in rows})
+    lines = []
+    for world in dict.fromkeys(r["world"] for r in rows):
+        lines += [f"**{world}** (episodes 2-4; median [Q1, Q3], capped episodes in brackets)",
+                  "", "| strategy | " + " | ".join(f"RB={format_budget(b)}" for b in budgets)
+                  + f" | smallest RB with median <= {NEAR_OPTIMAL} |",
+                  "|---" * (len(budgets) + 2) + "|"]
+        for strategy in dict.fromkeys(r["strategy"] for r in rows if r["world"] == world):
+            cells = {r["budget"]: r for r in rows
+                     if (r["world"], r["strategy"]) == (world, strategy)}
+            text = []
+            for b in budgets:
+                r = cells.get(b)
+                text.append("-" if r is None else f"{r['median']:.2f} [{r['q1']:.2f}, "
+                            f"{r['q3']:.2f}]" + (f" ({r['capped']})" if r["capped"] else ""))
+            best = smallest_near_optimal_budget(rows, world, strategy)
+            lines.append(f"| {strategy} | " + " | ".join(text)
+                         + f" | {'never' if best is None else format_budget(best)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
+    """Median extra step ratio against budget for one world, with interquartile bands."""
+    from pcnav.plots import new_axes
+
+    fig, ax = new_axes(fig, ax, size=(6.0, 4.2))
+    positive = sorted({r["budget"] for r in rows if r["budget"] > 0}) or [1000]
+    zero_at = positive[0] / 10  # where budget 0 is drawn on the log axis
+    for k, strategy in enumerate(dict.fromkeys(r["strategy"] for r in rows)):
+        line = [r for r in rows if (r["world"], r["strategy"]) == (world, strategy)]
+        if not line:
+            continue
+        x = np.array([r["budget"] or zero_at for r in line], dtype=float)
+        color = f"C{k}"
+        ax.plot(x, [r["median"] for r in line], "o-", color=color, label=strategy, markersize=4)
+        ax.fill_between(x, [r["q1"] for r in line], [r["q3"] for r in line], color=color,
+                        alpha=0.15, linewidth=0)
+    ax.axhline(NEAR_OPTIMAL, color="grey", linestyle=":", linewidth=1)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ticks = [zero_at] + positive
+    ax.set_xticks(ticks, ["0"] + [format_budget(b) for b in positive])
+    ax.set_xlabel("replay budget RB (events between two episodes)")
+    ax.set_ylabel("extra step ratio, episodes 2-4 (median, IQR)")
+    ax.set_title(world)
+    ax.legend(fontsize=7)
+    return fig, ax
+
+
+def write_budget_curve(out_dir: str | Path, strategies: list[str]) -> list[Path]:
+    """budget_curve.csv, budget_curve.md and budget_curve.png in ``out_dir``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from pcnav.plots import save_figure
+
+    out_dir = Path(out_dir)
+    rows = curve_rows(out_dir, strategies)
+    if not rows:
+        raise PcnavError(f"{out_dir}: no stored results of strategies {', '.join(strategies)}")
+    table_csv, table_md, png = (out_dir / f"budget_curve.{ext}" for ext in ("csv", "md", "png"))
+    with table_csv.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    table_md.write_text(curve_markdown(rows))
+    worlds = list(dict.fromkeys(r["world"] for r in rows))
+    fig = Figure(figsize=(6.0 * len(worlds), 4.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(worlds), squeeze=False)[0]
+    for world, ax in zip(worlds, axes, strict=True):
+        plot_budget_curve(rows, world, fig=fig, ax=ax)
+    save_figure(fig, png)
+    return [table_csv, table_md, png]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pcnav.budget_curve",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("config", help="budget-curve config (TOML)")
+    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
+    parser.add_argument("--workers", type=int, help="local worker processes")
+    parser.add_argument("--trials", type=int, help="trials per world, budget and strategy")
+    parser.add_argument("--strategy", action="append", help="strategies (replaces the list)")
+    parser.add_argument("--set", action="append", default=[], dest="overrides",
+                        metavar="SECTION.KEY=VALUE", help="override any config value")
+    parser.add_argument("--tables-only", action="store_true",
+                        help="run nothing: write the table and figure from stored results")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    overrides = list(args.overrides)
+    if args.trials is not None:
+        overrides.append(f"protocol.trials={args.trials}")
+    if args.strategy:
+        overrides.append("replay.strategies=[" + ", ".join(f'"{s}"' for s in args.strategy)
+                         + "]")
+    try:
+        cfg = load_config(args.config, overrides)
+        out = Path(args.out or Path("results") / Path(args.config).stem)
+        if args.tables_only:
+            paths = write_budget_curve(out, strategies_of(cfg))
+        else:
+            paths = run_budget_curve(cfg, out, source=args.config, workers=args.workers,
+                                     progress=not args.no_progress)
+    except PcnavError as err:
+        print(f"pcnav budget-curve: error: {err}", file=sys.stderr)
+        return 2
+    print("budget curve: " + ", ".join(map(str, paths)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
