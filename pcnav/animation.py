@@ -11,7 +11,8 @@ one frame per action, long episodes subsampled to ``frames_per_episode`` frames.
 The store keeps one snapshot per trial, taken after episode 1 and the replay phase
 that follows it: that is exactly the greedy field episode 2 starts from. Episode 1
 starts from zero weights (no field to draw); episodes 3 and 4 show the same
-snapshot, and their titles say so.
+snapshot, and their titles say so. Cells whose value is still exactly 0 were never
+updated and have no preference: they get no arrow.
 """
 
 from __future__ import annotations
@@ -27,11 +28,12 @@ from matplotlib.patches import Circle
 
 from pcnav.errors import PcnavError
 from pcnav.plots import PATH_COLORS, plot_world
+from pcnav.report import format_budget
 
 HEADINGS = np.arange(8) * np.pi / 4
 """theta_j of the 8 allocentric actions (rad)."""
 
-POINT_ROBOT_DRAWN_RADIUS = 0.03
+POINT_ROBOT_DRAWN_RADIUS = 0.04
 """The point robot has no body; it is drawn as a disc of this radius (m)."""
 
 
@@ -60,7 +62,7 @@ class TopView:
             spacing = float(gaps.min()) if len(gaps) else spacing
         self._arrow = 0.6 * spacing  # arrow length (m): shorter than the gap between cells
         (self._trail,) = self.ax.plot([], [], "-", color="tab:blue", linewidth=1.4, zorder=4)
-        self._robot = Circle((0.0, 0.0), robot_radius, facecolor="tab:purple", edgecolor="black",
+        self._robot = Circle((0.0, 0.0), robot_radius, facecolor="magenta", edgecolor="black",
                              linewidth=0.8, zorder=7)
         self.ax.add_patch(self._robot)
         (self._heading,) = self.ax.plot([], [], "-", color="black", linewidth=1.5, zorder=8)
@@ -98,7 +100,13 @@ class TopView:
         self._robot.center = (x, y)
         tip = 1.6 * self._radius
         self._heading.set_data([x, x + tip * np.cos(heading)], [y, y + tip * np.sin(heading)])
-        self.ax.set_title(title, fontsize=9)
+        self.ax.set_title(title, fontsize=8)
+
+    def freeze_layout(self) -> None:
+        """Lay the figure out once and keep it: the constrained layout otherwise runs
+        again at every frame, and the frames would not line up anyway if it moved."""
+        self.fig.canvas.draw()
+        self.fig.set_layout_engine("none")
 
     def rgb(self) -> np.ndarray:
         """(H, W, 3) uint8: the current frame."""
@@ -175,7 +183,7 @@ def load_trial_animation(folder: str | Path, trial: int, world: str | None = Non
         rb = _choose("budget", "--budget", budget, sorted({b for w, b, _ in keys if w == name}))
         trials = sorted(t for w, b, t in keys if (w, b) == (name, rb))
         if trial not in trials:
-            raise AnimationError(f"--trial {trial}: no such trial of {name} RB={rb} "
+            raise AnimationError(f"--trial {trial}: no such trial of {name} RB={format_budget(rb)} "
                                  f"(stored: {trials[0]}-{trials[-1]})")
         result = store.load_trial(name, rb, trial)
         cfg = from_dict(store.trial_config(name, rb, trial), f"{store_path} trial config")
@@ -190,12 +198,15 @@ def load_trial_animation(folder: str | Path, trial: int, world: str | None = Non
                          f"({', '.join(cfg.protocol.worlds)})")
 
 
-def _field_for(episode: int, snapshot: dict) -> tuple[np.ndarray | None, str]:
+def _field_for(episode: int, snapshot: dict,
+               learned: np.ndarray | None) -> tuple[np.ndarray | None, str]:
     """The greedy field shown during ``episode`` (1-4) and the note for its title."""
     if episode == 1 or "greedy" not in snapshot:
-        return None, "weights start at 0"
-    note = "greedy field after ep. 1 + replay"
-    return snapshot["greedy"], note if episode == 2 else f"{note} (stored snapshot)"
+        return None, "no greedy field: weights start at 0"
+    note = "greedy field after episode 1 + replay"
+    if learned is not None and not learned.any():
+        return None, f"{note}: nothing learned"
+    return snapshot["greedy"], note if episode == 2 else f"{note} (the one stored)"
 
 
 def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
@@ -211,20 +222,21 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
     if not out.resolve().parent.is_dir():
         raise AnimationError(f"--out {out}: no such folder {out.resolve().parent}")
     if not fps > 0:
-        raise AnimationError(f"--fps {fps}: must be > 0")
-    plan = [frame_indices(ep.actions, frames_per_episode) for ep in data.trial.episodes]
+        raise AnimationError(f"--fps {fps:g}: must be > 0")
     result = data.trial
+    plan = [frame_indices(ep.actions, frames_per_episode) for ep in result.episodes]
     view = TopView(data.world, data.robot_radius, data.cells, dpi=dpi)
     snapshot = result.snapshot
     learned = snapshot["value"] != 0 if "value" in snapshot else None
     fd, tmp = tempfile.mkstemp(dir=out.resolve().parent, prefix=f".{out.stem}.", suffix=".gif")
     os.close(fd)
+    name = f"{result.world} RB={format_budget(result.budget)} trial {result.trial}"
     frames = 0
     try:
         writer = PillowWriter(fps=fps)
         with writer.saving(view.fig, tmp, dpi):
             for ep, shown in zip(result.episodes, plan, strict=True):
-                greedy, note = _field_for(ep.episode, snapshot)
+                greedy, note = _field_for(ep.episode, snapshot, learned)
                 view.show_field(greedy, learned)
                 xy = ep.true_xy
                 headings = headings_along(xy)
@@ -233,9 +245,10 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
                     # The action count in the title keeps every frame distinct: Pillow
                     # merges identical consecutive frames, which would change the count.
                     view.show(xy[:i + 1], headings[i], color=PATH_COLORS[(ep.start - 1) % 4],
-                              title=f"{result.world} RB={result.budget:g} trial {result.trial}: "
-                                    f"episode {ep.episode} (start {ep.start}), action "
-                                    f"{i}/{ep.actions} ({end})\n{note}")
+                              title=f"{name} - episode {ep.episode}, start {ep.start}\n"
+                                    f"action {i}/{ep.actions} ({end}) - {note}")
+                    if frames == 0:
+                        view.freeze_layout()
                     writer.grab_frame()
                     frames += 1
         os.replace(tmp, out)

@@ -11,7 +11,7 @@ import sys
 
 from pcnav.errors import PcnavError
 
-COMMANDS = ("pcnav.commands.world", "pcnav.commands.run")
+COMMANDS = ("pcnav.commands.world", "pcnav.commands.run", "pcnav.commands.animate")
 """Modules that each add one sub-command through ``register(subparsers)``."""
 
 
