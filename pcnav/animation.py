@@ -206,7 +206,7 @@ def _field_for(episode: int, snapshot: dict,
     note = "greedy field after episode 1 + replay"
     if learned is not None and not learned.any():
         return None, f"{note}: nothing learned"
-    return snapshot["greedy"], note if episode == 2 else f"{note} (the one stored)"
+    return snapshot["greedy"], note if episode == 2 else f"{note} (the only one stored)"
 
 
 def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
@@ -245,8 +245,8 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
                     # The action count in the title keeps every frame distinct: Pillow
                     # merges identical consecutive frames, which would change the count.
                     view.show(xy[:i + 1], headings[i], color=PATH_COLORS[(ep.start - 1) % 4],
-                              title=f"{name} - episode {ep.episode}, start {ep.start}\n"
-                                    f"action {i}/{ep.actions} ({end}) - {note}")
+                              title=f"{name}\nepisode {ep.episode}, start {ep.start}: "
+                                    f"action {i}/{ep.actions} ({end})\n{note}")
                     if frames == 0:
                         view.freeze_layout()
                     writer.grab_frame()

@@ -72,6 +72,13 @@ def test_the_same_seed_gives_the_same_rollout_and_another_seed_another(make):
     assert not gym.utils.env_checker.data_equivalence(first, rollout(c, 8, 400), exact=True)
 
 
+def test_dynamic_rollouts_are_deterministic_too(make):
+    dynamic = RobotConfig(motion="dynamic", shape="body")
+    a, b = (make(world=str(M104), robot=dynamic) for _ in range(2))
+    first, second = rollout(a, 11, 40), rollout(b, 11, 40)
+    assert gym.utils.env_checker.data_equivalence(first, second, exact=True)
+
+
 @pytest.mark.parametrize("robot", [RobotConfig(), BODY], ids=["point", "body"])
 def test_a_masked_random_policy_never_touches_a_wall_kinematic(make, robot):
     env = make(world=str(M204), robot=robot)
