@@ -178,6 +178,7 @@ class MazeNavEnv(gym.Env):
             robot = self.cfg.robot
             radius = robot.body_radius if robot.shape == "body" else POINT_ROBOT_DRAWN_RADIUS
             self._view = TopView(self.world, radius)
+            self._view.freeze_layout()
         self._view.show(np.array(self._trail), self._sim.true_pose()[2],
                         title=f"{self.world.name}: start {self._start}, action {self._actions}")
         return self._view.rgb()
