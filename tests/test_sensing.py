@@ -11,11 +11,11 @@ from pcnav.sim.simulator import Simulator
 
 BAND = 1e-3
 """Bullet casts a ray at a box by an iterative convex cast: on the 10 mm walls a hit reads
-up to ~0.9 mm off the face (measured), and a ray passing within a fraction of a
-millimetre of a wall's corner may hit it or not (a 0.18 m difference in free distance
-for a sideways change of 0.1 mm). So Bullet is compared with the geometry of the same
-ray moved up to BAND sideways and read up to BAND long or short, and mask decisions
-that this band could flip are not compared."""
+up to ~0.9 mm off the face, and a ray that passes less than 1 mm from a wall's corner
+may hit it or miss it (measured: Bullet 0.069 m where the geometry's ray misses, 0.25 m).
+So Bullet is compared with the geometry of the same ray moved up to BAND sideways and
+read up to BAND long or short, and mask decisions that this band could flip are not
+compared (under 1 % of them)."""
 
 
 def banded_free_distances(xy, edges, footprint, max_range):
