@@ -11,7 +11,12 @@ import sys
 
 from pcnav.errors import PcnavError
 
-COMMANDS = ("pcnav.commands.world", "pcnav.commands.run", "pcnav.commands.animate")
+COMMANDS = (
+    "pcnav.commands.run",
+    "pcnav.commands.world",
+    "pcnav.commands.animate",
+    "pcnav.commands.config",
+)
 """Modules that each add one sub-command through ``register(subparsers)``."""
 
 

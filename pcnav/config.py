@@ -341,15 +341,16 @@ def load_config(path: str | Path | None, overrides: typing.Iterable[str] = ()) -
     return from_dict(data, source)
 
 
-def describe() -> str:
-    """Every section and key with its default and documentation, as TOML comments."""
+def to_toml(cfg: Config | None = None) -> str:
+    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
+    cfg = cfg or Config()
+    data = cfg.to_dict()
     lines = []
     for section in dataclasses.fields(Config):
         cls = typing.get_type_hints(Config)[section.name]
         lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
         for f in dataclasses.fields(cls):
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-            lines.append(f"# {f.name} = {json.dumps(default)}  -- {f.metadata['doc']}")
+            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
+                         f"# {f.metadata['doc']}")
         lines.append("")
     return "\n".join(lines)
-

@@ -87,3 +87,17 @@ def test_round_trip_through_dict():
     assert load_config(None) != cfg
     again = cfg.replace("learning", momentum=False)
     assert again == cfg and again.to_dict() == cfg.to_dict()
+
+
+def test_pcnav_config_prints_a_config_that_loads_back(tmp_path, capsys):
+    from pcnav.cli import main
+
+    assert main(["config", "--set", "replay.threshold=0.002", "--set", "protocol.trials=3"]) == 0
+    printed = capsys.readouterr().out
+    assert "threshold = 0.002  # T: only connections c_ij > T are replayed" in printed
+    again = load_config(write(tmp_path, printed))
+    assert again.replay.threshold == 0.002 and again.protocol.trials == 3
+    assert again.to_dict() | {"protocol": None} == load_config(
+        None, ["replay.threshold=0.002"]).to_dict() | {"protocol": None}
+    assert main(["config", str(tmp_path / "absent.toml")]) == 2
+    assert "absent.toml: no such file" in capsys.readouterr().err
