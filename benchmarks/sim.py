@@ -51,11 +51,14 @@ def main() -> None:
                                                            world),
         "dynamic_actions_per_s": actions_per_second(
             RobotConfig(motion="dynamic", shape="body"), 300, world),
+        # The price of the default 30 solver iterations (10 let the wheels slip 10x more).
+        "dynamic_10_iterations_actions_per_s": actions_per_second(
+            RobotConfig(motion="dynamic", shape="body", solver_iterations=10), 300, world),
         "masks_per_s": masks_per_second(RobotConfig(shape="body"), 20_000, world),
         "point_masks_per_s": masks_per_second(RobotConfig(), 20_000, world),
     }
     for key, value in result.items():
-        print(f"{key:30s} {value:12,.0f}")
+        print(f"{key:36s} {value:12,.0f}")
     if args.json:
         print(json.dumps({k: round(v, 1) for k, v in result.items()}))
 
