@@ -8,11 +8,10 @@ its greedy action). The Gymnasium environment renders through it too.
 :func:`animate_trial` turns a stored trial (``pcnav.results.ResultStore``) into a GIF,
 one frame per action, long episodes subsampled to ``frames_per_episode`` frames.
 
-The store keeps one snapshot per trial, taken after episode 1 and the replay phase
-that follows it: that is exactly the greedy field episode 2 starts from. Episode 1
-starts from zero weights (no field to draw); episodes 3 and 4 show the same
-snapshot, and their titles say so. Cells whose value is still exactly 0 were never
-updated and have no preference: they get no arrow.
+Each episode shows the greedy field the learner had as the episode began (the
+trial's ``greedy_per_episode`` snapshot): none in episode 1, whose weights start at
+0, then the field left by the previous episode and its replay phase. Cells whose
+value is still exactly 0 were never updated and have no preference: no arrow.
 """
 
 from __future__ import annotations
@@ -198,15 +197,14 @@ def load_trial_animation(folder: str | Path, trial: int, world: str | None = Non
                          f"({', '.join(cfg.protocol.worlds)})")
 
 
-def _field_for(episode: int, snapshot: dict,
-               learned: np.ndarray | None) -> tuple[np.ndarray | None, str]:
-    """The greedy field shown during ``episode`` (1-4) and the note for its title."""
-    if episode == 1 or "greedy" not in snapshot:
-        return None, "no greedy field: weights start at 0"
-    note = "greedy field after episode 1 + replay"
-    if learned is not None and not learned.any():
-        return None, f"{note}: nothing learned"
-    return snapshot["greedy"], note if episode == 2 else f"{note} (the only one stored)"
+def _field_for(episode: int, snapshot: dict) -> tuple[np.ndarray | None, np.ndarray, str]:
+    """The greedy field the learner had as ``episode`` (1-4) began: (greedy (N,) or None,
+    learned (N,) bool, the note for the frame's title)."""
+    learned = snapshot["value_per_episode"][episode - 1] != 0
+    if not learned.any():
+        return None, learned, "no greedy field yet: nothing learned"
+    return snapshot["greedy_per_episode"][episode - 1], learned, \
+        "greedy field as the episode began"
 
 
 def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
@@ -227,7 +225,6 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
     plan = [frame_indices(ep.actions, frames_per_episode) for ep in result.episodes]
     view = TopView(data.world, data.robot_radius, data.cells, dpi=dpi)
     snapshot = result.snapshot
-    learned = snapshot["value"] != 0 if "value" in snapshot else None
     fd, tmp = tempfile.mkstemp(dir=out.resolve().parent, prefix=f".{out.stem}.", suffix=".gif")
     os.close(fd)
     name = f"{result.world} RB={format_budget(result.budget)} trial {result.trial}"
@@ -236,7 +233,7 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
         writer = PillowWriter(fps=fps)
         with writer.saving(view.fig, tmp, dpi):
             for ep, shown in zip(result.episodes, plan, strict=True):
-                greedy, note = _field_for(ep.episode, snapshot, learned)
+                greedy, learned, note = _field_for(ep.episode, snapshot)
                 view.show_field(greedy, learned)
                 xy = ep.true_xy
                 headings = headings_along(xy)

@@ -60,7 +60,8 @@ class TrialResult:
     The snapshot (taken after episode 1 and the replay phase that follows it) holds
     the value map ``value`` (N,), the greedy action per cell ``greedy`` (N,), and the
     path matrix's strongest outgoing connection per cell ``strongest`` (N,) (-1: none)
-    with its strength ``strength`` (N,).
+    with its strength ``strength`` (N,). Beside it, the learner as each episode began:
+    ``value_per_episode`` and ``greedy_per_episode`` (episodes, N), for animations.
     """
 
     world: str
@@ -148,8 +149,11 @@ class Session:
         experience = new_experience_buffer(self.cfg.replay)
 
         episodes, replays, snapshot = [], [], {}
+        value_per_episode, greedy_per_episode = [], []
         online_seconds = replay_seconds = 0.0
         for k, start_xy in enumerate(world.starts):
+            value_per_episode.append(learner.V.copy())
+            greedy_per_episode.append(learner.greedy_actions())
             t0 = time.perf_counter()
             record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
                                  self.cfg.protocol.max_actions, rng, experience)
@@ -170,6 +174,8 @@ class Session:
                 strongest, strength = path_matrix.strongest_connections()
                 snapshot = {"value": learner.V.copy(), "greedy": learner.greedy_actions(),
                             "strongest": strongest, "strength": strength}
+        snapshot["value_per_episode"] = np.stack(value_per_episode)
+        snapshot["greedy_per_episode"] = np.stack(greedy_per_episode)
         return TrialResult(world=world.name, budget=budget, trial=trial,
                            seed=int(seed_seq.generate_state(1)[0]), episodes=episodes,
                            replays=replays, online_seconds=online_seconds,

@@ -60,13 +60,13 @@ def test_headings_follow_the_moves():
 def test_the_greedy_field_has_one_arrow_per_learned_cell_along_its_action(results):
     data = load_trial_animation(results, 0, budget=1000)
     snapshot = data.trial.snapshot
-    learned = snapshot["value"] != 0
+    learned = snapshot["value_per_episode"][2] != 0
     assert 0 < learned.sum() < len(learned)  # the goal was reached: some cells learned
     view = TopView(data.world, data.robot_radius, data.cells)
-    view.show_field(snapshot["greedy"], learned)
+    view.show_field(snapshot["greedy_per_episode"][2], learned)
     arrows = view._field
     np.testing.assert_allclose(arrows.get_offsets(), data.cells[learned])
-    theta = snapshot["greedy"][learned] * np.pi / 4
+    theta = snapshot["greedy_per_episode"][2][learned] * np.pi / 4
     np.testing.assert_allclose(np.arctan2(arrows.V, arrows.U), np.arctan2(np.sin(theta),
                                                                           np.cos(theta)))
     view.show_field(None)
