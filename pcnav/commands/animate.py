@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.commands.run import _budget
+from pcnav.commands.run import parse_budget
 from pcnav.errors import PcnavError
 
 
@@ -46,7 +46,7 @@ def animate(args: argparse.Namespace) -> int:
     trial = _number("--trial", args.trial, int)
     fps = _number("--fps", args.fps, float)
     cap = _number("--frames-per-episode", args.frames_per_episode, int)
-    budget = None if args.budget is None else int(_budget(args.budget))
+    budget = None if args.budget is None else int(parse_budget(args.budget))
     data = load_trial_animation(args.folder, trial, world=args.world, budget=budget)
     frames = animate_trial(data, args.out, fps=fps, frames_per_episode=cap)
     print(f"animation: {args.out} ({frames} frames, {frames / fps:.1f} s)")

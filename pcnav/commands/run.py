@@ -46,7 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _budget(text: str) -> str:
+def parse_budget(text: str) -> str:
     """A --budget value as a TOML literal; accepts 16e6."""
     try:
         value = float(text)
@@ -71,7 +71,7 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
         worlds = [str(Path(w).resolve()) for w in args.world]
         overrides.append(f"protocol.worlds={json.dumps(worlds)}")
     if args.budget:
-        overrides.append(f"protocol.budgets=[{', '.join(_budget(b) for b in args.budget)}]")
+        overrides.append(f"protocol.budgets=[{', '.join(parse_budget(b) for b in args.budget)}]")
     return overrides
 
 
