@@ -96,11 +96,16 @@ def ray_distances(origins: np.ndarray, directions: np.ndarray, edges: np.ndarray
 
 @dataclass(frozen=True)
 class Footprint:
-    """What the action mask checks for one robot.
+    """What the action mask checks for one robot: a disc swept along each heading.
 
-    radius: half-width of the swept corridor covered by rays (m); 0 for a point.
-    clearance: free distance required beyond the step along each ray (m).
+    radius: radius of the disc (m), 0 for a point; parallel rays cover its width.
+    clearance: free distance required beyond the step, at the disc's centre line (m).
     rays: number of parallel rays per heading, evenly spread over [-radius, radius].
+
+    The disc's front edge at lateral offset s lies sqrt(radius^2 - s^2) ahead of its
+    centre, so a ray at offset s needs that much (not the full radius) beyond the
+    step: the mask then checks exactly the area the disc sweeps. A move that was free
+    is always free to undo, so the robot can never walk into a pocket it cannot leave.
     """
 
     radius: float
@@ -126,10 +131,19 @@ class Footprint:
             return np.zeros(1)
         return np.linspace(-self.radius, self.radius, self.rays)
 
-    def rays_at(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Origins and unit directions (8R, 2) of the rays at position ``xy``, heading-major."""
+    def setbacks(self) -> np.ndarray:
+        """(R,) radius - sqrt(radius^2 - s^2) per ray: added to each ray's free distance."""
         off = self.offsets()
-        u = np.stack([np.cos(HEADINGS), np.sin(HEADINGS)], axis=1)  # (8, 2)
+        return self.radius - np.sqrt(np.maximum(self.radius**2 - off**2, 0.0))
+
+    def rays_at(self, xy: np.ndarray, offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Origins and unit directions (8R, 2) of the rays at position ``xy``, heading-major.
+
+        offset: the rays of heading j point along theta_j + offset (rad).
+        """
+        off = self.offsets()
+        headings = HEADINGS + offset
+        u = np.stack([np.cos(headings), np.sin(headings)], axis=1)  # (8, 2)
         n = np.stack([-u[:, 1], u[:, 0]], axis=1)
         origins = np.asarray(xy, dtype=float)[None, None, :] + off[None, :, None] * n[:, None, :]
         directions = np.broadcast_to(u[:, None, :], origins.shape)
@@ -137,11 +151,15 @@ class Footprint:
 
 
 def free_distances(xy: np.ndarray, edges: np.ndarray, footprint: Footprint,
-                   max_range: float) -> np.ndarray:
-    """(8,) free distance along each heading: the shortest of its footprint rays (m)."""
-    origins, directions = footprint.rays_at(xy)
+                   max_range: float, offset: float = 0.0) -> np.ndarray:
+    """(8,) how far the footprint's disc can move along each heading, plus its clearance.
+
+    The shortest over its rays of (ray distance + the ray's setback), in metres; compare
+    with step + clearance (:func:`action_mask`). offset: headings turned by it (rad).
+    """
+    origins, directions = footprint.rays_at(xy, offset)
     dist = ray_distances(origins, directions, edges, max_range)
-    return dist.reshape(8, -1).min(axis=1)
+    return (dist.reshape(8, -1) + footprint.setbacks()).min(axis=1)
 
 
 def action_mask(free: np.ndarray, step: float, clearance: float) -> np.ndarray:

@@ -8,7 +8,7 @@ from test_scene import cluttered_world, free_positions
 
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError
-from pcnav.geometry import HEADINGS, Footprint, ray_distances, wall_edges
+from pcnav.geometry import HEADINGS, Footprint, free_distances, wall_edges
 from pcnav.sim.robot import Odometry, urdf_dimensions, urdf_path
 from pcnav.sim.simulator import Simulator
 
@@ -134,16 +134,13 @@ def test_the_mask_looks_where_the_robot_will_drive():
     # then drives along -0.5 rad in the world, and the mask's rays for it look that way.
     error = -0.5
     footprint = Footprint.of(DYNAMIC)
-    origins, directions = footprint.rays_at(np.zeros(2))
-    turn = np.array([[np.cos(error), np.sin(error)], [-np.sin(error), np.cos(error)]])
     edges = wall_edges(OPEN.segments(), OPEN.wall_thickness)
-    xy = np.array([0.0, -1.5 + 0.005 + 0.13])  # 0.13 m north of the south wall's face
+    xy = np.array([0.0, -1.5 + 0.005 + 0.10])  # 0.10 m north of the south wall's face
     with Simulator(OPEN, DYNAMIC) as sim:
         sim.reset(xy)
         assert sim.action_mask()[0]  # heading east along the wall is free...
         believe_heading_zero(sim, xy, error)
-        expected = ray_distances(origins @ turn + xy, directions @ turn, edges,
-                                 DYNAMIC.ray_range).reshape(8, -1).min(axis=1)
+        expected = free_distances(xy, edges, footprint, DYNAMIC.ray_range, offset=error)
         np.testing.assert_allclose(sim.free_distances(), expected, atol=1e-3)
         assert expected[0] < 0.08 + footprint.clearance - 0.003
         assert not sim.action_mask()[0]  # ...but action 0 would now drive toward it

@@ -18,13 +18,13 @@ read up to BAND long or short, and mask decisions that this band could flip are 
 compared (under 1 % of them)."""
 
 
-def banded_free_distances(xy, edges, footprint, max_range):
+def banded_free_distances(xy, edges, footprint, max_range, offset=0.0):
     """(2, 8) least and greatest free distance per heading over rays moved +-BAND sideways."""
-    origins, directions = footprint.rays_at(xy)
+    origins, directions = footprint.rays_at(xy, offset)
     normals = np.stack([-directions[:, 1], directions[:, 0]], axis=1)
     dist = np.stack([ray_distances(origins + s * normals, directions, edges, max_range)
                      for s in (-BAND, 0.0, BAND)])
-    per_heading = dist.reshape(3, 8, -1).min(axis=2)
+    per_heading = (dist.reshape(3, 8, -1) + footprint.setbacks()).min(axis=2)
     return per_heading.min(axis=0) - BAND, per_heading.max(axis=0) + BAND
 
 
@@ -59,17 +59,12 @@ def test_turned_rays_equal_turned_geometry():
     world = cluttered_world(20, seed=8)
     edges = wall_edges(world.segments(), world.wall_thickness)
     rng = np.random.default_rng(8)
-    origins, directions = footprint.rays_at(np.zeros(2))
     with Simulator(world, robot) as sim:
         for xy in free_positions(world, 100, footprint.radius + 1e-3, seed=8):
             offset = rng.uniform(-0.3, 0.3)
-            turn = np.array([[np.cos(offset), np.sin(offset)], [-np.sin(offset), np.cos(offset)]])
-            o, d = origins @ turn + xy, directions @ turn
-            normals = np.stack([-d[:, 1], d[:, 0]], axis=1)
-            dist = np.stack([ray_distances(o + s * normals, d, edges, robot.ray_range)
-                             for s in (-BAND, 0.0, BAND)]).reshape(3, 8, -1).min(axis=2)
+            low, high = banded_free_distances(xy, edges, footprint, robot.ray_range, offset)
             free = sim.sensor.free_distances(xy, offset)
-            assert np.all((dist.min(axis=0) - BAND <= free) & (free <= dist.max(axis=0) + BAND))
+            assert np.all((low <= free) & (free <= high))
 
 
 def test_rays_ignore_the_robot_and_the_floor():

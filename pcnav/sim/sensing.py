@@ -47,10 +47,12 @@ class RaySensor:
         self._from = np.hstack([origins, z])                                  # (8R, 3)
         self._to = np.hstack([origins + self.range * directions, z])          # (8R, 3)
         self._rays = len(origins)
+        self._setbacks = self.footprint.setbacks()  # (R,), as in geometry.free_distances
         self._cast = client.rayTestBatch  # bound once: BulletClient builds a partial per lookup
 
     def free_distances(self, xy, offset: float = 0.0) -> np.ndarray:
-        """(8,) free distance along each heading from position ``xy`` (m), at most ``range``.
+        """(8,) free distance along each heading from position ``xy`` (m): the rule of
+        :func:`pcnav.geometry.free_distances`, from one ray cast of ``range``.
 
         offset: the rays are turned by this angle (rad) about ``xy``; heading j is then
         theta_j + offset.
@@ -64,7 +66,7 @@ class RaySensor:
         hits = self._cast((ray_from + shift).tolist(), (ray_to + shift).tolist(),
                           collisionFilterMask=WALL_GROUP)
         fraction = np.fromiter((h[2] for h in hits), dtype=float, count=self._rays)
-        return fraction.reshape(8, -1).min(axis=1) * self.range
+        return (fraction.reshape(8, -1) * self.range + self._setbacks).min(axis=1)
 
     def mask(self, xy, offset: float = 0.0) -> np.ndarray:
         """(8,) bool: action j is free at position ``xy``, rays turned by ``offset`` (rad)."""
