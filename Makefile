@@ -20,7 +20,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/replay.py
+	$(PY) benchmarks/replay_strategies.py
 	$(PY) benchmarks/sim.py
+	$(PY) benchmarks/sweep.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check pcnav tests benchmarks
