@@ -90,11 +90,7 @@ def measure_path(name: str, waypoints: np.ndarray, detour: np.ndarray, cells: Pl
     connection with the heading of the route onward, from ``detour`` to the goal."""
     positions = walk(waypoints, cfg.robot.step)
     path_matrix = PathMatrix(cells, world.segments(), max_step=cfg.robot.step * 1.5)
-    previous = cells.activations(positions[0])
-    for xy in positions[1:]:
-        current = cells.activations(xy)
-        path_matrix.update(previous[0], previous[1], current[0], current[1])
-        previous = current
+    path_matrix.update_along(cells, positions)
     strongest, strength = path_matrix.strongest_connections()
     cell = int(np.argmin(np.linalg.norm(cells.centres - detour, axis=1)))
     route_deg = heading_deg(np.asarray(world.goal) - detour)

@@ -14,15 +14,6 @@ BOUNDARY = np.array([[-1.1, -1.5, 1.1, -1.5], [1.1, -1.5, 1.1, 1.5],
                      [1.1, 1.5, -1.1, 1.5], [-1.1, 1.5, -1.1, -1.5]])
 
 
-def walk(cells, matrix, points):
-    """Update the path matrix along a scripted path of positions (M, 2)."""
-    previous = cells.activations(points[0])
-    for xy in points[1:]:
-        current = cells.activations(xy)
-        matrix.update(previous[0], previous[1], current[0], current[1])
-        previous = current
-
-
 def segment(a, b, step):
     n = int(np.ceil(np.linalg.norm(np.subtract(b, a)) / step))
     return np.linspace(a, b, n + 1)
@@ -35,7 +26,7 @@ def strength(matrix, i, j):
 def test_eq10_on_one_step_hand_computed():
     cells = PlaceCells([[0.0, 0.0], [0.1, 0.0]], [0.1, 0.1], 0.001)
     matrix = PathMatrix(cells, np.zeros((0, 4)))
-    walk(cells, matrix, np.array([[0.02, 0.0], [0.06, 0.0]]))
+    matrix.update_along(cells, np.array([[0.02, 0.0], [0.06, 0.0]]))
     # P'_A = 0.001^(d^2/r^2): 0.001^0.04 at t, 0.001^0.36 at t+1; P'_B: 0.001^0.64, 0.001^0.16.
     a_t, a_t1, b_t, b_t1 = (0.001 ** e for e in (0.04, 0.36, 0.64, 0.16))
     assert strength(matrix, 0, 1) == pytest.approx(math.atan((a_t1 + a_t) / 2 * (b_t1 - b_t)))
@@ -47,7 +38,7 @@ def test_moving_from_a_centre_toward_a_neighbour_builds_a_directed_connection():
     cells = PlaceCells.uniform(PlaceCellConfig(), ARENA)
     matrix = PathMatrix(cells, BOUNDARY)
     i, j = 250, 251  # j is i's east neighbour
-    walk(cells, matrix, segment(cells.centres[i], cells.centres[j], 0.02))
+    matrix.update_along(cells, segment(cells.centres[i], cells.centres[j], 0.02))
     assert strength(matrix, i, j) > 0
     assert strength(matrix, j, i) <= 0
     target, value = matrix.strongest_connections()
@@ -59,10 +50,10 @@ def test_a_wall_between_two_centres_keeps_their_connection_at_zero():
     cells = PlaceCells([[0.0, 0.0], [0.1, 0.0]], [0.1, 0.1], 0.001)
     path = segment([0.0, 0.0], [0.1, 0.0], 0.02)
     open_matrix = PathMatrix(cells, np.zeros((0, 4)))
-    walk(cells, open_matrix, path)
+    open_matrix.update_along(cells, path)
     assert strength(open_matrix, 0, 1) > 0  # the control: without the wall they connect
     walled = PathMatrix(cells, np.array([[0.05, -0.1, 0.05, 0.1]]))
-    walk(cells, walled, path)  # the scripted path goes through the wall: O still holds
+    walled.update_along(cells, path)  # the scripted path goes through the wall: O still holds
     assert walled.to_csr().nnz == 0
     assert not walled.inhibitor.any()
 
@@ -72,8 +63,8 @@ def test_border_cell_on_the_outer_wall_still_connects_to_its_neighbours():
     matrix = PathMatrix(cells, BOUNDARY)
     corner, east, north = 0, 1, 20  # cell 0 sits on the south-west corner of the arena
     assert (cells.centres[corner] == [-1.1, -1.5]).all()
-    walk(cells, matrix, segment(cells.centres[corner], cells.centres[east], 0.02))
-    walk(cells, matrix, segment(cells.centres[corner], cells.centres[north], 0.02))
+    matrix.update_along(cells, segment(cells.centres[corner], cells.centres[east], 0.02))
+    matrix.update_along(cells, segment(cells.centres[corner], cells.centres[north], 0.02))
     assert strength(matrix, corner, east) > 0 and strength(matrix, corner, north) > 0
     row = slice(matrix.indptr[corner], matrix.indptr[corner + 1])
     assert matrix.inhibitor[row].all()
@@ -85,7 +76,7 @@ def test_connections_only_through_candidates_and_a_too_long_step_is_refused():
     rng = np.random.default_rng(2)
     points = np.cumsum(np.vstack([[0.0, 0.0], rng.normal(0, 0.03, (200, 2))]), axis=0)
     points = np.clip(points, [-1.0, -1.4], [1.0, 1.4])
-    walk(cells, matrix, points)
+    matrix.update_along(cells, points)
     csr = matrix.to_csr()
     assert csr.shape == (560, 560) and csr.nnz > 0
     rows, cols = csr.nonzero()

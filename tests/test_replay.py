@@ -31,19 +31,11 @@ BOUNDARY = np.array([[-1.1, -1.5, 1.1, -1.5], [1.1, -1.5, 1.1, 1.5],
                      [1.1, 1.5, -1.1, 1.5], [-1.1, 1.5, -1.1, -1.5]])
 
 
-def walk(cells, matrix, points):
-    previous = cells.activations(points[0])
-    for xy in points[1:]:
-        current = cells.activations(xy)
-        matrix.update(previous[0], previous[1], current[0], current[1])
-        previous = current
-
-
 def isolated(centres, path):
     """Isolated cells at ``centres`` and a path matrix from visiting them in ``path`` order."""
     cells = PlaceCells(centres, np.full(len(centres), 0.04), 0.001)
     matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
-    walk(cells, matrix, cells.centres[path])
+    matrix.update_along(cells, cells.centres[path])
     return cells, matrix
 
 
@@ -186,7 +178,7 @@ def scripted():
     centre = lambda col, row: cells.centres[row * 20 + col]  # noqa: E731
     corner, goal = centre(2, 20), centre(15, 20)
     legs = [np.linspace(centre(2, 2), corner, 27), np.linspace(corner, goal, 20)[1:]]
-    walk(cells, matrix, np.vstack(legs))  # steps of 0.074 m and 0.079 m
+    matrix.update_along(cells, np.vstack(legs))  # steps of 0.074 m and 0.079 m
     return cells, matrix, goal
 
 
@@ -224,7 +216,7 @@ def random_walk():
         if (np.abs(xy + step) < [1.0, 1.4]).all():
             xy = xy + step
             points.append(xy)
-    walk(cells, matrix, np.array(points))
+    matrix.update_along(cells, np.array(points))
     return cells, matrix, points[1000]  # a goal on the walk
 
 
@@ -250,7 +242,7 @@ def test_replay_event_uses_the_online_update(rule):
     # Two overlapping cells, one step 0 -> 1: the only replayable pair is 0 -> 1.
     cells = PlaceCells([[0.0, 0.0], [0.1, 0.0]], [0.16, 0.16], 0.001)
     matrix = PathMatrix(cells, np.zeros((0, 4)))
-    walk(cells, matrix, np.linspace([0.0, 0.0], [0.1, 0.0], 3))
+    matrix.update_along(cells, np.linspace([0.0, 0.0], [0.1, 0.0], 3))
     learning = LearningConfig(actor_rule=rule)
     for goal, terminal in ((FAR, False), (np.array([0.2, 0.0]), True)):  # (0.2, 0): field 1 only
         replayed = ActorCritic(2, learning)

@@ -75,6 +75,14 @@ class PathMatrix:
         self.rows = rows.astype(np.int64)
         self.values = np.zeros(len(cols))
 
+    def update_along(self, cells: PlaceCells, positions: np.ndarray) -> None:
+        """Apply :meth:`update` for every step of a walk through ``positions`` (M, 2), m."""
+        previous = cells.activations(positions[0])
+        for xy in positions[1:]:
+            current = cells.activations(xy)
+            self.update(previous[0], previous[1], current[0], current[1])
+            previous = current
+
     def update(self, idx_t, raw_t, idx_t1, raw_t1) -> None:
         """Apply the rule (Eq. 10 by default) for the step t -> t+1, given both positions'
         sparse UNnormalised activations (indices ascending, as from PlaceCells.activations)."""
