@@ -147,6 +147,16 @@ class RobotConfig:
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
                                   min=0.0)
+    # Odometry noise (dynamic motion only; the kinematic robot refuses it). 0: none.
+    wheel_slip: float = param(
+        0.0, "dynamic: relative std of each wheel's slip, drawn per wheel once per action: "
+        "the wheel's ground speed is (1 + e) times its commanded speed, e ~ N(0, wheel_slip) "
+        "(1 + e kept in [0.5, 1.5]), while its encoder still reports the commanded rotation, "
+        "so odometry cannot see it", min=0.0, max=0.25)
+    encoder_noise: float = param(
+        0.0, "dynamic: relative std of the Gaussian error on each wheel's measured angle "
+        "increment, drawn per wheel at every physics step (independent steps: the error of "
+        "one action's rotation shrinks as 1/sqrt(its steps))", min=0.0, max=1.0)
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,14 @@ def trial_seed(experiment_seed: int, world_name: str, budget: int,
     return np.random.SeedSequence([experiment_seed, zlib.crc32(world_name.encode()), budget, trial])
 
 
+def noise_rng(seed_seq: np.random.SeedSequence) -> np.random.Generator:
+    """The generator of a trial's simulator noise (wheel slip, encoder noise): the trial
+    sequence's first child, so the learner's stream (``default_rng(seed_seq)``) is
+    untouched and a noiseless robot runs exactly as without it."""
+    return np.random.default_rng(np.random.SeedSequence(
+        seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, 0)))
+
+
 def extra_step_ratio(actions: int, optimal_actions: int) -> float:
     """A / M - 1: 0 for an optimal episode."""
     return actions / optimal_actions - 1.0
@@ -143,6 +151,7 @@ class Session:
         sim = self.simulator(world_path)
         seed_seq = trial_seed(self.cfg.protocol.seed, world.name, budget, trial)
         rng = np.random.default_rng(seed_seq)
+        sim_rng = noise_rng(seed_seq)
         learner = ActorCritic(len(cells.centres), self.cfg.learning)
         path_matrix = new_path_matrix(cells, world.segments(), self.cfg.robot.step * 1.5,
                                       self.cfg.replay)
@@ -156,7 +165,8 @@ class Session:
             greedy_per_episode.append(learner.greedy_actions())
             t0 = time.perf_counter()
             record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
-                                 self.cfg.protocol.max_actions, rng, experience)
+                                 self.cfg.protocol.max_actions, rng, experience,
+                                 noise_rng=sim_rng)
             seconds = time.perf_counter() - t0
             online_seconds += seconds
             episodes.append(EpisodeRecord(
@@ -184,15 +194,17 @@ class Session:
 
 def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
                 world: World, start_xy: np.ndarray, max_actions: int,
-                rng: np.random.Generator, experience: ExperienceBuffer | None = None) -> dict:
+                rng: np.random.Generator, experience: ExperienceBuffer | None = None, *,
+                noise_rng: np.random.Generator | None = None) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
 
     Every transition is also appended to ``experience`` when given (experience replay).
+    noise_rng: the simulator's noise generator (see ``Simulator.reset``; None: keep its own).
 
     The learner sees the pose the robot reports (odometry in dynamic mode); the goal
     is reached when the TRUE position is within the goal radius.
     """
-    sim.reset(start_xy, heading=0.0)
+    sim.reset(start_xy, heading=0.0, rng=noise_rng)
     pose = sim.pose()
     true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
     idx, raw, p = cells.activations(pose[:2])

@@ -24,7 +24,9 @@ agent picks one of the 8 allocentric actions (action j: turn to heading j pi/4, 
   so the observation space holds; the place cells stay those of the first world).
 - ``render_mode="rgb_array"``: :meth:`render` returns the top view, (H, W, 3) uint8.
 
-Every random draw comes from the generator made at reset (``self.np_random``).
+Every random draw comes from the generator made at reset (``self.np_random``), the
+robot's odometry noise ([robot] wheel_slip, encoder_noise) included: each reset of a
+noisy robot seeds its noise generator from it.
 """
 
 from __future__ import annotations
@@ -147,7 +149,11 @@ class MazeNavEnv(gym.Env):
                 or not 1 <= start <= n_starts:
             raise EnvError(f"options['start'] {start!r}: must be an integer in 1..{n_starts}")
         self._start = int(start)
-        self._sim.reset(self.world.starts[self._start - 1], heading=0.0)
+        # Odometry noise draws from a generator seeded from np_random; drawn only when the
+        # robot is noisy, so a noiseless environment's stream is as it always was.
+        noise_rng = (np.random.default_rng(int(self.np_random.integers(2**63)))
+                     if self._sim.noisy else None)
+        self._sim.reset(self.world.starts[self._start - 1], heading=0.0, rng=noise_rng)
         self._actions = 0
         self._trail = [self._sim.true_pose()[:2]]
         return self._observation(), self._info()

@@ -9,9 +9,15 @@ The dynamic robot is ``robots/pcnav_diffdrive.urdf``: two driven wheels and one
 frictionless caster. Its wheels are velocity-controlled at every physics step
 (``robot.time_step``, 240 Hz), closed loop on its own odometry, which integrates the
 wheel joint angles (dead reckoning); its wheel radius, axle length and body radius
-are read from the URDF. The kinematic robot is a vertical cylinder of the
-body radius ([robot] body_radius) (a tiny sphere for the point robot) that jumps exactly
-``robot.step`` along theta_j.
+are read from the URDF. Odometry noise ([robot] wheel_slip, encoder_noise; off by
+default) makes the odometry drift from the true pose: wheel slip scales each wheel's
+ground speed by a factor drawn per action that the encoders cannot see, encoder noise
+perturbs each measured wheel-angle increment at every physics step; every draw comes
+from the generator given to ``reset(..., rng=...)``.
+
+The kinematic robot is a vertical cylinder of the body radius ([robot] body_radius) (a
+tiny sphere for the point robot) that jumps exactly ``robot.step`` along theta_j; it
+refuses odometry noise.
 """
 
 from __future__ import annotations
@@ -142,6 +148,8 @@ class DynamicRobot:
                                                FLOOR_GROUP | WALL_GROUP)
         self.odometry = Odometry(self.wheel_radius, self.axle_length)
         self._forces = [robot.wheel_torque] * 2
+        self.noisy = robot.wheel_slip > 0.0 or robot.encoder_noise > 0.0
+        self._noise_rng: np.random.Generator | None = None
         self._max_steps = max(1, round(robot.action_timeout / robot.time_step))
         self._step = client.stepSimulation
         self._motors = client.setJointMotorControlArray
@@ -150,8 +158,14 @@ class DynamicRobot:
         self._base = client.getBasePositionAndOrientation
         self.reset((0.0, 0.0), 0.0)
 
-    def reset(self, xy, heading: float = 0.0) -> None:
-        """Put the robot at rest at (x, y, heading), its odometry zeroed at that pose."""
+    def reset(self, xy, heading: float = 0.0, rng: np.random.Generator | None = None) -> None:
+        """Put the robot at rest at (x, y, heading), its odometry zeroed at that pose.
+
+        rng: the generator of the noise draws from now on (None: keep the current one);
+        a noisy robot needs one before its first action.
+        """
+        if rng is not None:
+            self._noise_rng = rng
         c, (ox, oy, oz) = self.client, self._com
         x, y = float(xy[0]), float(xy[1])
         cos, sin = math.cos(heading), math.sin(heading)
@@ -164,18 +178,49 @@ class DynamicRobot:
                      targetVelocities=[0.0, 0.0], forces=self._forces)
         self.odometry.reset(x, y, heading, 0.0, 0.0)
         self._v = self._w = 0.0
+        # Noise state: this action's slip factors, the last true and measured wheel angles.
+        self._slip = (1.0, 1.0)
+        self._true_angles = [0.0, 0.0]
+        self._measured_angles = [0.0, 0.0]
 
     def _physics_step(self, v: float, w: float) -> int:
         """Command forward speed v (m/s) and turn rate w (rad/s) for one step; wall contacts."""
         half = 0.5 * w * self.axle_length
         r = self.wheel_radius
+        targets = [(v - half) / r, (v + half) / r]
+        if self.noisy:
+            targets = [targets[0] * self._slip[0], targets[1] * self._slip[1]]
         self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
-                     targetVelocities=[(v - half) / r, (v + half) / r], forces=self._forces)
+                     targetVelocities=targets, forces=self._forces)
         self._step()
         left, right = self._joints(self.body, self.wheels)
-        self.odometry.update(left[0], right[0])
+        if self.noisy:
+            self.odometry.update(*self._measure(left[0], right[0]))
+        else:
+            self.odometry.update(left[0], right[0])
         self._wheel_speeds = (left[1], right[1])
         return count_contacts(self._contacts(self.body, self.scene.walls))
+
+    def _measure(self, phi_left: float, phi_right: float) -> list[float]:
+        """The encoders' wheel angles (rad): each true increment, divided by its slip
+        factor (the encoder sees the commanded rotation) and perturbed by encoder noise."""
+        noise = self.cfg.encoder_noise
+        errors = self._noise_rng.standard_normal(2) * noise if noise > 0.0 else (0.0, 0.0)
+        for k, phi in enumerate((phi_left, phi_right)):
+            increment = (phi - self._true_angles[k]) / self._slip[k]
+            self._true_angles[k] = phi
+            self._measured_angles[k] += increment * (1.0 + errors[k])
+        return self._measured_angles
+
+    def _draw_slip(self) -> None:
+        """This action's slip factor of each wheel, 1 + e with e ~ N(0, wheel_slip)."""
+        if self._noise_rng is None:
+            raise PcnavError("robot: wheel_slip or encoder_noise > 0 needs a noise generator: "
+                             "Simulator.reset(xy, heading, rng=...) before the first action")
+        slip = self.cfg.wheel_slip
+        if slip > 0.0:
+            self._slip = tuple(np.clip(1.0 + slip * self._noise_rng.standard_normal(2),
+                                       0.5, 1.5).tolist())
 
     def _command(self, v_goal: float, w_goal: float) -> tuple[float, float]:
         """Speeds that speed up toward the goal within one step's acceleration limit.
@@ -197,6 +242,8 @@ class DynamicRobot:
         cfg, odo = self.cfg, self.odometry
         target = float(HEADINGS[action])
         contacts, steps = 0, self._max_steps
+        if self.noisy:
+            self._draw_slip()
         # Turn in place: the fastest turn rate that can still brake before the target.
         while steps > 0:
             error = wrap(target - odo.heading)
@@ -253,7 +300,12 @@ class KinematicRobot:
     robot: a sphere of ``robot.point_radius``). pose() == true_pose().
     """
 
+    noisy = False
+
     def __init__(self, client: BulletClient, scene: Scene, robot: RobotConfig):
+        if robot.wheel_slip > 0.0 or robot.encoder_noise > 0.0:
+            raise ConfigError("robot: wheel_slip and encoder_noise need motion = 'dynamic' "
+                              "(the kinematic robot moves exactly and has no wheels)")
         self.client, self.scene, self.cfg = client, scene, robot
         radius = robot.body_radius if robot.shape == "body" else 0.0
         if radius > 0.0:
@@ -274,8 +326,8 @@ class KinematicRobot:
         self._contacts = client.getContactPoints
         self.reset((0.0, 0.0), 0.0)
 
-    def reset(self, xy, heading: float = 0.0) -> None:
-        """Put the robot at (x, y, heading)."""
+    def reset(self, xy, heading: float = 0.0, rng: np.random.Generator | None = None) -> None:
+        """Put the robot at (x, y, heading); rng is unused (the kinematic robot is noiseless)."""
         self.x, self.y, self.heading = float(xy[0]), float(xy[1]), wrap(heading)
         self._place(self.body, [self.x, self.y, self._z], yaw_quaternion(self.heading))
 

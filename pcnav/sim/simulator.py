@@ -3,6 +3,8 @@
 One PyBullet client per Simulator (headless unless ``gui``), so simulators side by
 side share nothing. Motion is dynamic (wheels, odometry) or kinematic (exact
 0.08 m moves) as ``robot.motion`` says; the scene and the mask are the same for both.
+Dynamic motion may add odometry noise ([robot] wheel_slip, encoder_noise), drawn from
+the generator given to :meth:`Simulator.reset`.
 """
 
 from __future__ import annotations
@@ -50,9 +52,19 @@ class Simulator:
         x0, x1, y0, y1 = world.arena
         return np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
 
-    def reset(self, xy, heading: float = 0.0) -> None:
-        """Place the robot at rest at ``xy`` (m) with ``heading`` (rad); odometry starts here."""
-        self.robot.reset(xy, heading)
+    @property
+    def noisy(self) -> bool:
+        """True when the robot draws odometry noise (it then needs ``reset(..., rng=)``)."""
+        return self.robot.noisy
+
+    def reset(self, xy, heading: float = 0.0, *, rng: np.random.Generator | None = None) -> None:
+        """Place the robot at rest at ``xy`` (m) with ``heading`` (rad); odometry starts here.
+
+        rng: the generator of the robot's noise draws from now on (None: keep the current
+        one); a noisy robot refuses to act before it has one. A noiseless robot never
+        draws from it.
+        """
+        self.robot.reset(xy, heading, rng)
 
     def load_world(self, world: World) -> None:
         """Swap in another world's walls (same client); reset() the robot before stepping."""

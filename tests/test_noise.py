@@ -1,0 +1,150 @@
+"""Odometry noise: off by default and bit-identical then, growing error with the noise
+level, seeded determinism (robot, runner, Gymnasium env), kinematic refusal, the sweep."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from test_scene import cluttered_world
+
+from pcnav.config import Config, RobotConfig
+from pcnav.errors import ConfigError, PcnavError
+from pcnav.runner import Session, noise_rng, trial_seed
+from pcnav.sim.simulator import Simulator
+
+DYNAMIC = RobotConfig(motion="dynamic", shape="body")
+OPEN = cluttered_world(0)
+SQUARE = [0, 2, 4, 6] * 8
+"""32 actions around a 0.16 m square: a noiseless robot ends where it began."""
+
+
+def drive(sim, actions, rng=None, xy=(0.0, 0.0)):
+    """(len(actions) + 1, 6) true pose | odometry pose after reset and each action."""
+    sim.reset(xy, rng=rng)
+    poses = [np.concatenate([sim.true_pose(), sim.pose()])]
+    for a in actions:
+        sim.step(a)
+        poses.append(np.concatenate([sim.true_pose(), sim.pose()]))
+    return np.array(poses)
+
+
+def odometry_error(poses):
+    """Distance between the true and the odometry position at the end (m)."""
+    return float(np.hypot(*(poses[-1, :2] - poses[-1, 3:5])))
+
+
+def test_noise_is_off_by_default_and_zero_noise_draws_nothing():
+    assert (DYNAMIC.wheel_slip, DYNAMIC.encoder_noise) == (0.0, 0.0)
+    rng = np.random.default_rng(7)
+    state = rng.bit_generator.state
+    with Simulator(OPEN, DYNAMIC) as plain, Simulator(
+            OPEN, dataclasses.replace(DYNAMIC, wheel_slip=0.0, encoder_noise=0.0)) as zero:
+        assert not plain.noisy
+        # Bit-identical: the same trajectory, to the last bit, with or without a generator.
+        np.testing.assert_array_equal(drive(plain, SQUARE[:12]), drive(zero, SQUARE[:12], rng))
+    assert rng.bit_generator.state == state
+
+
+@pytest.mark.parametrize("kind", ["wheel_slip", "encoder_noise"])
+def test_odometry_error_grows_with_the_noise_level(kind):
+    """Mean final odometry error over 4 seeds after 32 actions; measured ~1.8 mm at 0 (the
+    physics' own slip), then slip ~18 / ~70 mm and encoder noise ~4 / ~16 mm at 2 % / 10 %."""
+    errors = {}
+    for level in (0.0, 0.02, 0.10):
+        with Simulator(OPEN, dataclasses.replace(DYNAMIC, **{kind: level})) as sim:
+            errors[level] = np.mean([odometry_error(drive(sim, SQUARE, np.random.default_rng(s)))
+                                     for s in range(4)])
+    assert errors[0.0] < 0.004
+    assert errors[0.02] > 1.3 * errors[0.0]
+    assert errors[0.10] > 2.0 * errors[0.02]
+    assert errors[0.10] < 0.5  # lost, but not absurdly: the square is 0.16 m wide
+
+
+def test_same_seed_same_trajectory_other_seed_another():
+    noisy = dataclasses.replace(DYNAMIC, wheel_slip=0.05, encoder_noise=0.05)
+    with Simulator(OPEN, noisy) as a, Simulator(OPEN, noisy) as b:
+        assert a.noisy
+        first = drive(a, SQUARE[:10], np.random.default_rng(3))
+        np.testing.assert_array_equal(first, drive(b, SQUARE[:10], np.random.default_rng(3)))
+        other = drive(b, SQUARE[:10], np.random.default_rng(4))
+        assert np.abs(first - other).max() > 1e-3
+        # reset() without a generator keeps the current one: the stream continues.
+        a.reset((0.0, 0.0), rng=np.random.default_rng(3))
+        a.step(0)
+        a.reset((0.0, 0.0))
+        a.step(0)
+        assert not np.array_equal(a.pose(), first[1, 3:])
+
+
+def test_a_noisy_robot_needs_a_generator():
+    with Simulator(OPEN, dataclasses.replace(DYNAMIC, encoder_noise=0.01)) as sim:
+        with pytest.raises(PcnavError, match="noise generator"):
+            sim.step(0)
+
+
+@pytest.mark.parametrize("kind", ["wheel_slip", "encoder_noise"])
+def test_the_kinematic_robot_refuses_noise(kind):
+    with pytest.raises(ConfigError, match="motion = 'dynamic'"):
+        Simulator(OPEN, RobotConfig(shape="body", **{kind: 0.01}))
+
+
+def test_out_of_range_noise_is_a_config_error():
+    with pytest.raises(ConfigError, match="wheel_slip: must be <= 0.25"):
+        Config().replace("robot", wheel_slip=0.5)
+    with pytest.raises(ConfigError, match="encoder_noise: must be >= 0"):
+        Config().replace("robot", encoder_noise=-0.1)
+
+
+def test_the_trial_noise_stream_is_separate_and_reproducible():
+    seq = trial_seed(0, "M204", 0, 3)
+    learner_draw = np.random.default_rng(seq).random()
+    a, b = noise_rng(seq).random(4), noise_rng(trial_seed(0, "M204", 0, 3)).random(4)
+    np.testing.assert_array_equal(a, b)
+    assert np.random.default_rng(seq).random() == learner_draw  # untouched
+    assert not np.array_equal(a, noise_rng(trial_seed(0, "M204", 0, 4)).random(4))
+
+
+def test_a_noisy_trial_is_reproducible(tmp_path):
+    from sweep_helpers import write_tiny_experiment
+
+    from pcnav.config import load_config
+
+    cfg = load_config(write_tiny_experiment(tmp_path), [
+        "robot.motion='dynamic'", "robot.shape='body'", "robot.wheel_slip=0.05",
+        "robot.encoder_noise=0.05", "protocol.max_actions=15"])
+    world = cfg.protocol.worlds[0]
+    runs = []
+    for trial in (0, 0, 1):
+        session = Session(cfg)
+        try:
+            result = session.run_trial(world, 0, trial)
+        finally:
+            session.close()
+        runs.append(np.concatenate([np.concatenate([e.true_xy, e.odometry_xy], axis=1)
+                                    for e in result.episodes]))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert runs[0].shape != runs[2].shape or not np.array_equal(runs[0], runs[2])
+    assert np.abs(runs[0][:, :2] - runs[0][:, 2:]).max() > 0  # odometry left the true path
+
+
+def test_a_noisy_environment_is_seeded_by_reset():
+    from pcnav.envs.maze_nav import MazeNavEnv
+
+    robot = dataclasses.replace(DYNAMIC, wheel_slip=0.05)
+    rollouts = []
+    for seed in (1, 1, 2):
+        env = MazeNavEnv(robot=robot, max_actions=6)  # the open arena M000
+        try:
+            obs, info = env.reset(seed=seed, options={"start": 1})
+            trace = [obs]
+            for _ in range(6):
+                action = int(np.flatnonzero(info["action_mask"])[0])
+                obs, _, _, _, info = env.step(action)
+                trace.append(obs)
+            rollouts.append(np.array(trace))
+        finally:
+            env.close()
+    np.testing.assert_array_equal(rollouts[0], rollouts[1])
+    assert not np.array_equal(rollouts[0], rollouts[2])
+    assert math.isfinite(rollouts[0].sum())
