@@ -6,12 +6,14 @@ the stored episodes, so the learner it returns is the one that episode ran with.
 :func:`stuck_figure` draws a capped episode: its trajectory, the positions it
 visited most, and the greedy action of every place cell around them (the argmax of
 the actor's preferences at the cell centre), which shows the cells whose greedy
-actions point at each other.
+actions point at each other. :func:`load_stuck_case` finds a stored capped episode
+in a results folder of ``pcnav run`` (``pcnav stuck``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,6 +22,7 @@ from matplotlib.figure import Figure
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
+from pcnav.errors import PcnavError
 from pcnav.geometry import HEADINGS
 from pcnav.plots import new_axes, plot_world
 from pcnav.report import format_budget
@@ -63,6 +66,63 @@ def learner_before_episode(session: Session, world_path: str, budget: int, trial
     raise ValueError(f"episode {episode}: a trial has episodes 1-{len(world.starts)}")
 
 
+class StuckCaseError(PcnavError):
+    """A results folder, trial or episode that is not a stored capped episode."""
+
+
+@dataclass
+class StuckCase:
+    """A stored capped episode, rerun: what :func:`stuck_figure` draws."""
+
+    session: Session
+    world_path: str
+    budget: int
+    trial: int
+    start: EpisodeStart
+
+
+def load_stuck_case(folder: str | Path, world: str, budget: int, trial: int,
+                    episode: int) -> StuckCase:
+    """Read a trial from ``folder/results.sqlite``, check that ``episode`` (1-based) hit
+    the step cap, and rerun the trial with its stored config up to that episode.
+
+    Raises StuckCaseError (one line) for a missing store, an unknown world, budget,
+    trial or episode, an episode that reached the goal, or a rerun that differs from
+    what is stored (results of other code).
+    """
+    from pcnav.config import from_dict
+    from pcnav.results import ResultStore
+
+    store_path = Path(folder) / "results.sqlite"
+    if not store_path.is_file():
+        raise StuckCaseError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
+    name = f"{world} RB={format_budget(budget)} trial {trial}"
+    with ResultStore(store_path) as store:
+        if (world, budget, trial) not in store.stored_keys():
+            raise StuckCaseError(f"{store_path}: no trial {name}")
+        stored = store.load_trial(world, budget, trial)
+        cfg = from_dict(store.trial_config(world, budget, trial), f"{store_path} trial config")
+    if not 1 <= episode <= len(stored.episodes):
+        raise StuckCaseError(f"--episode {episode}: {name} has episodes "
+                             f"1-{len(stored.episodes)}")
+    record = stored.episodes[episode - 1]
+    if not record.capped:
+        raise StuckCaseError(f"{name} episode {episode} reached the goal in {record.actions} "
+                             "actions: not capped")
+    session = Session(cfg)
+    paths = [p for p in cfg.protocol.worlds if Path(p).is_file()
+             and session.world(p).name == world]
+    if not paths:
+        raise StuckCaseError(f"world {world}: none of the trial's world files is there any "
+                             f"more ({', '.join(cfg.protocol.worlds)})")
+    try:
+        start = learner_before_episode(session, paths[0], budget, trial, episode,
+                                       [ep.actions for ep in stored.episodes])
+    except ValueError as err:
+        raise StuckCaseError(str(err)) from None
+    return StuckCase(session, paths[0], budget, trial, start)
+
+
 def oscillation(xy: np.ndarray, tail: int = 400) -> tuple[np.ndarray, np.ndarray]:
     """The distinct positions of the last ``tail`` steps of a trajectory (K, 2), rounded to
     1 mm, and how often each was visited: (M, 2) positions, (M,) counts, most first."""
@@ -71,12 +131,14 @@ def oscillation(xy: np.ndarray, tail: int = 400) -> tuple[np.ndarray, np.ndarray
     return points[order], counts[order]
 
 
-def stuck_figure(session: Session, world_path: str, budget: int, trial: int, start: EpisodeStart,
-                 *, radius: float = 0.35, fig: Figure | None = None,
+def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = None,
                  ax: Any = None) -> tuple[Figure, Any]:
-    """A capped episode: trajectory, most-visited positions, and the greedy actions of
-    the cells within ``radius`` (m) of where it ended, as arrows at the cell centres."""
-    world, cells = session.world(world_path), session.cells(world_path)
+    """A capped episode: trajectory, most-visited positions, the greedy actions of the
+    cells within ``radius`` (m) of where it ended (arrows at the cell centres, coloured
+    by max_j Q_ij), and at the two most-visited positions the action the robot prefers
+    there (red: argmax_j of sum_i P_i Q_ij over the free actions)."""
+    session, start = case.session, case.start
+    world, cells = session.world(case.world_path), session.cells(case.world_path)
     fig, ax = new_axes(fig, ax, size=(6.0, 7.0))
     plot_world(world, fig=fig, ax=ax)
     xy = start.record["true_xy"]
@@ -95,10 +157,20 @@ def stuck_figure(session: Session, world_path: str, budget: int, trial: int, sta
               preferred[shown], cmap="viridis", scale=25, width=0.006, zorder=8)
     ax.plot(cells.centres[near, 0], cells.centres[near, 1], ".", color="tab:purple",
             markersize=3, zorder=8, label="cell centres (arrow: greedy action, colour: Q)")
+    sim = session.simulator(case.world_path)
+    for k, point in enumerate(top[:2]):
+        sim.reset(point, heading=0.0)
+        mask = sim.action_mask()
+        idx, _, p = cells.activations(point)
+        q = np.where(mask, start.learner.preferences(idx, p), -np.inf)
+        theta = HEADINGS[int(np.argmax(q))]
+        ax.quiver(point[0], point[1], np.cos(theta), np.sin(theta), color="red", scale=12,
+                  width=0.009, zorder=9,
+                  label=None if k else "robot's greedy action at the circled positions")
     centre = top[0]
     ax.set_xlim(centre[0] - radius, centre[0] + radius)
     ax.set_ylim(centre[1] - radius, centre[1] + radius)
-    ax.set_title(f"{world.name}, RB = {format_budget(budget)}, trial {trial}, "
+    ax.set_title(f"{world.name}, RB = {format_budget(case.budget)}, trial {case.trial}, "
                  f"episode {start.episode}: capped")
     ax.legend(loc="upper center", fontsize=7, bbox_to_anchor=(0.5, -0.08), frameon=False)
     return fig, ax

@@ -15,20 +15,17 @@ stored in those folders:
 - ``budget_curve.png``: one panel per world, median against budget (log axis; budget
   0 drawn at the left edge), one line per strategy with its interquartile band.
 
-    python -m pcnav.budget_curve experiments/budget_curve.toml --out results/budget_curve \\
-        [--workers N] [--trials N] [--strategy S]... [--set section.key=value]...
+The command line is ``pcnav budget-curve`` (pcnav.commands.budget_curve).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from pcnav.config import Config, load_config
+from pcnav.config import Config
 from pcnav.core.strategies import STRATEGIES
 from pcnav.errors import PcnavError
 from pcnav.experiment import run_sweep
@@ -163,42 +160,3 @@ def write_budget_curve(out_dir: str | Path, strategies: list[str]) -> list[Path]
         plot_budget_curve(rows, world, fig=fig, ax=ax)
     save_figure(fig, png)
     return [table_csv, table_md, png]
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pcnav.budget_curve",
-                                     description=__doc__.splitlines()[0])
-    parser.add_argument("config", help="budget-curve config (TOML)")
-    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
-    parser.add_argument("--workers", type=int, help="local worker processes")
-    parser.add_argument("--trials", type=int, help="trials per world, budget and strategy")
-    parser.add_argument("--strategy", action="append", help="strategies (replaces the list)")
-    parser.add_argument("--set", action="append", default=[], dest="overrides",
-                        metavar="SECTION.KEY=VALUE", help="override any config value")
-    parser.add_argument("--tables-only", action="store_true",
-                        help="run nothing: write the table and figure from stored results")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    overrides = list(args.overrides)
-    if args.trials is not None:
-        overrides.append(f"protocol.trials={args.trials}")
-    if args.strategy:
-        overrides.append("replay.strategies=[" + ", ".join(f'"{s}"' for s in args.strategy)
-                         + "]")
-    try:
-        cfg = load_config(args.config, overrides)
-        out = Path(args.out or Path("results") / Path(args.config).stem)
-        if args.tables_only:
-            paths = write_budget_curve(out, strategies_of(cfg))
-        else:
-            paths = run_budget_curve(cfg, out, source=args.config, workers=args.workers,
-                                     progress=not args.no_progress)
-    except PcnavError as err:
-        print(f"pcnav budget-curve: error: {err}", file=sys.stderr)
-        return 2
-    print("budget curve: " + ", ".join(map(str, paths)))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

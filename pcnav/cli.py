@@ -16,6 +16,8 @@ COMMANDS = (
     "pcnav.commands.world",
     "pcnav.commands.animate",
     "pcnav.commands.config",
+    "pcnav.commands.stuck",
+    "pcnav.commands.budget_curve",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 

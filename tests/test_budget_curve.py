@@ -4,14 +4,15 @@ import csv
 
 from sweep_helpers import write_tiny_experiment
 
-from pcnav.budget_curve import curve_markdown, main, smallest_near_optimal_budget
+from pcnav.budget_curve import curve_markdown, smallest_near_optimal_budget
+from pcnav.cli import main
 from pcnav.results import ResultStore
 
 
 def test_budget_curve_runs_one_sweep_per_strategy_and_tabulates_them(tmp_path):
     config = write_tiny_experiment(tmp_path)
     out = tmp_path / "curve"
-    argv = [str(config), "--out", str(out), "--workers", "1", "--trials", "2",
+    argv = ["budget-curve", str(config), "--out", str(out), "--workers", "1", "--trials", "2",
             "--strategy", "path-matrix", "--strategy", "none", "--no-progress"]
     assert main(argv) == 0
     for strategy in ("path-matrix", "none"):
@@ -37,3 +38,12 @@ def test_reading_finds_the_smallest_near_optimal_budget():
     assert smallest_near_optimal_budget(rows, "W", "b") is None
     text = curve_markdown(rows)
     assert "| a |" in text and "never |" in text and "3.00 [2.00, 4.00] (1)" in text
+
+
+def test_a_bad_strategy_is_one_line_exit_2(tmp_path, capsys):
+    config = write_tiny_experiment(tmp_path)
+    assert main(["budget-curve", str(config), "--out", str(tmp_path / "curve"),
+                 "--strategy", "telepathy"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "telepathy" in err
+    assert not (tmp_path / "curve").exists()

@@ -1,0 +1,58 @@
+"""``pcnav stuck DIR --world W --budget B --trial N --episode E --out FILE.png``: why a
+robot got stuck.
+
+Reruns the stored trial (its own config, same seeds) up to the start of the capped
+episode E, checks the rerun against the stored episodes, and draws the episode's
+trajectory, the positions it oscillated between and the greedy actions of the place
+cells around them (pcnav.analysis). An episode that reached the goal is refused.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from pcnav.commands.run import parse_budget
+from pcnav.errors import PcnavError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "stuck", help="draw a capped episode of a stored trial and the greedy actions around "
+        "where it got stuck", description=__doc__.splitlines()[0])
+    parser.add_argument("folder", metavar="DIR", help="results folder of 'pcnav run'")
+    parser.add_argument("--world", required=True, metavar="NAME", help="world name, e.g. M104")
+    parser.add_argument("--budget", required=True, metavar="B", help="replay budget, e.g. 16e6")
+    parser.add_argument("--trial", required=True, help="trial index (0-based, as stored)")
+    parser.add_argument("--episode", required=True, help="the capped episode (1-4)")
+    parser.add_argument("--out", required=True, metavar="FILE.png", help="PNG file to write")
+    parser.set_defaults(func=stuck)
+
+
+def _integer(flag: str, text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise PcnavError(f"{flag} {text!r}: not an integer") from None
+
+
+def stuck(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from pcnav.analysis import load_stuck_case, oscillation, stuck_figure
+    from pcnav.plots import save_figure
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        raise PcnavError(f"--out {out}: must be a .png file")
+    if not out.resolve().parent.is_dir():
+        raise PcnavError(f"--out {out}: no such folder {out.resolve().parent}")
+    case = load_stuck_case(args.folder, args.world, int(parse_budget(args.budget)),
+                           _integer("--trial", args.trial), _integer("--episode", args.episode))
+    fig, _ = stuck_figure(case)
+    save_figure(fig, out)
+    points, counts = oscillation(case.start.record["true_xy"])
+    where = ", ".join(f"({x:.3f}, {y:.3f}) m x{c}"
+                      for (x, y), c in zip(points[:2], counts[:2], strict=True))
+    print(f"stuck: {out} ({case.start.record['actions']} actions; most visited in the last "
+          f"400 steps: {where})")
+    return 0
