@@ -166,7 +166,7 @@ class Session:
             t0 = time.perf_counter()
             record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
                                  self.cfg.protocol.max_actions, rng, experience,
-                                 noise_rng=sim_rng)
+                                 sim_rng=sim_rng)
             seconds = time.perf_counter() - t0
             online_seconds += seconds
             episodes.append(EpisodeRecord(
@@ -195,16 +195,16 @@ class Session:
 def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
                 world: World, start_xy: np.ndarray, max_actions: int,
                 rng: np.random.Generator, experience: ExperienceBuffer | None = None, *,
-                noise_rng: np.random.Generator | None = None) -> dict:
+                sim_rng: np.random.Generator | None = None) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
 
     Every transition is also appended to ``experience`` when given (experience replay).
-    noise_rng: the simulator's noise generator (see ``Simulator.reset``; None: keep its own).
+    sim_rng: the simulator's noise generator (see ``Simulator.reset``; None: keep its own).
 
     The learner sees the pose the robot reports (odometry in dynamic mode); the goal
     is reached when the TRUE position is within the goal radius.
     """
-    sim.reset(start_xy, heading=0.0, rng=noise_rng)
+    sim.reset(start_xy, heading=0.0, rng=sim_rng)
     pose = sim.pose()
     true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
     idx, raw, p = cells.activations(pose[:2])
