@@ -174,3 +174,53 @@ def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = 
                  f"episode {start.episode}: capped")
     ax.legend(loc="upper center", fontsize=7, bbox_to_anchor=(0.5, -0.08), frameon=False)
     return fig, ax
+
+
+def paired_comparison(baseline: list[dict], remedy: list[dict], budget: int, *,
+                      seed: int = 0, resamples: int = 2000) -> list[dict]:
+    """Episodes 2-4 of two sweeps of the same trials (same seeds: ``pcnav run`` derives a
+    trial's seed from the world, budget and trial index only) compared per world and
+    start: median extra step ratio and quartiles of each, capped episodes of each, and
+    the difference of the medians (remedy - baseline) with a 95% paired-bootstrap
+    interval (trials resampled with replacement, the same trials for both).
+
+    baseline/remedy: episode rows (``ResultStore.episode_rows()``); budget: the one
+    compared. Only trials stored in both are used.
+    """
+    def by_key(rows):
+        return {(r["world"], r["start"], r["trial"]): r["extra_step_ratio"]
+                for r in rows if r["budget"] == budget and r["episode"] >= 2}
+
+    base, other = by_key(baseline), by_key(remedy)
+    capped_base = {(r["world"], r["start"], r["trial"]) for r in baseline if r["capped"]}
+    capped_other = {(r["world"], r["start"], r["trial"]) for r in remedy if r["capped"]}
+    rng = np.random.default_rng(seed)
+    out = []
+    for world, start in sorted({k[:2] for k in base.keys() & other.keys()}):
+        keys = sorted(k for k in base.keys() & other.keys() if k[:2] == (world, start))
+        b = np.array([base[k] for k in keys])
+        r = np.array([other[k] for k in keys])
+        draws = rng.integers(len(keys), size=(resamples, len(keys)))
+        diffs = np.median(r[draws], axis=1) - np.median(b[draws], axis=1)
+        low, high = np.percentile(diffs, [2.5, 97.5])
+        out.append({"world": world, "start": start, "trials": len(keys),
+                    "baseline": tuple(np.percentile(b, [50, 25, 75])),
+                    "remedy": tuple(np.percentile(r, [50, 25, 75])),
+                    "capped_baseline": sum(k in capped_base for k in keys),
+                    "capped_remedy": sum(k in capped_other for k in keys),
+                    "difference": float(np.median(r) - np.median(b)),
+                    "interval": (float(low), float(high))})
+    return out
+
+
+def comparison_markdown(rows: list[dict], name: str) -> str:
+    """The table of :func:`paired_comparison` (``name``: the remedy's label)."""
+    lines = [f"| world:start | baseline median [Q1, Q3] (capped) | {name} median [Q1, Q3] "
+             "(capped) | difference of medians [95% paired bootstrap] |", "|---|---|---|---|"]
+    for r in rows:
+        cells = [f"{r[k][0]:.2f} [{r[k][1]:.2f}, {r[k][2]:.2f}] ({r['capped_' + k]})"
+                 for k in ("baseline", "remedy")]
+        low, high = r["interval"]
+        lines.append(f"| {r['world']}:{r['start']} | {cells[0]} | {cells[1]} | "
+                     f"{r['difference']:+.2f} [{low:+.2f}, {high:+.2f}] |")
+    return "\n".join(lines) + "\n"

@@ -3,7 +3,7 @@
 import pytest
 from sweep_helpers import write_tiny_experiment
 
-from pcnav.analysis import load_stuck_case, oscillation
+from pcnav.analysis import comparison_markdown, load_stuck_case, oscillation, paired_comparison
 from pcnav.cli import main
 from pcnav.results import ResultStore
 
@@ -55,3 +55,26 @@ def test_anything_but_a_stored_capped_episode_is_one_line_exit_2(results, tmp_pa
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and err.startswith("pcnav: error:")
     assert not png.exists()
+
+
+def _rows(ratios, capped=()):
+    return [{"world": "W", "budget": 100, "trial": t, "episode": 2, "start": 2,
+             "extra_step_ratio": x, "capped": t in capped} for t, x in enumerate(ratios)]
+
+
+def test_paired_comparison_medians_capped_counts_and_interval():
+    base = _rows([0.1, 0.2, 0.3, 0.4, 9.0], capped={4})
+    remedy = _rows([0.1, 0.2, 0.5, 0.4, 0.6])
+    noise = [{**r, "budget": 0} for r in _rows([50.0] * 5)]  # another budget: ignored
+    (row,) = paired_comparison(base + noise, remedy, 100, resamples=500)
+    assert row["trials"] == 5 and row["baseline"] == (0.3, 0.2, 0.4)
+    assert row["remedy"] == (0.4, 0.2, 0.5)
+    assert (row["capped_baseline"], row["capped_remedy"]) == (1, 0)
+    assert row["difference"] == pytest.approx(0.1)
+    low, high = row["interval"]
+    # A resampled median lies within the values: remedy 0.1-0.6, baseline 0.1-9.
+    assert -8.9 <= low <= 0.1 <= high <= 0.5
+    same = paired_comparison(base, base, 100, resamples=200)[0]
+    assert same["interval"] == (0.0, 0.0)  # paired: identical sweeps differ by exactly 0
+    assert "+0.10 [" in comparison_markdown([row], "bound") and "(1)" in \
+        comparison_markdown([row], "bound")
