@@ -157,6 +157,9 @@ class RobotConfig:
         0.0, "dynamic: relative std of the Gaussian error on each wheel's measured angle "
         "increment, drawn per wheel at every physics step (independent steps: the error of "
         "one action's rotation shrinks as 1/sqrt(its steps))", min=0.0, max=1.0)
+    noise_levels: list[float] = param(
+        [], "levels a noise sweep runs (pcnav.noise_sweep), each setting both wheel_slip and "
+        "encoder_noise; 'pcnav run' uses those two only", min=0.0, max=0.25)
 
 
 @dataclass(frozen=True)

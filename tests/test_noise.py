@@ -148,3 +148,21 @@ def test_a_noisy_environment_is_seeded_by_reset():
     np.testing.assert_array_equal(rollouts[0], rollouts[1])
     assert not np.array_equal(rollouts[0], rollouts[2])
     assert math.isfinite(rollouts[0].sum())
+
+
+def test_a_cornered_dynamic_robot_gets_the_action_with_the_most_room():
+    """Off the lattice a dynamic robot can end with no free action (seen on M204 after 637
+    noiseless actions, ~5 mm of drift); it then gets the heading with the most room."""
+    from pcnav.sim.world import World
+
+    walls = np.array([[0.95, 1.2, 0.95, 1.5], [0.9, 1.28, 1.1, 1.28]])
+    pocket = World("pocket", (-1.1, 1.1, -1.5, 1.5), walls, np.zeros((0, 2)),
+                   np.array([0.5, 1.0]), 0.1, 0.01)
+    xy = (1.025, 1.355)  # 0.07 m from the east, west and south faces, 0.14 m from the north
+    with Simulator(pocket, RobotConfig(shape="body")) as kinematic:
+        kinematic.reset(xy)
+        assert not kinematic.action_mask().any()  # the exact robot keeps the plain rule
+    with Simulator(pocket, DYNAMIC) as sim:
+        sim.reset(xy)
+        assert np.flatnonzero(sim.action_mask()).tolist() == [2]  # north
+        assert sim.step(2) == 0

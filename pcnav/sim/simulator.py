@@ -12,10 +12,14 @@ from __future__ import annotations
 import numpy as np
 
 from pcnav.config import RobotConfig
+from pcnav.geometry import action_mask
 from pcnav.sim.robot import DynamicRobot, KinematicRobot, wrap
 from pcnav.sim.scene import Scene, connect
 from pcnav.sim.sensing import RaySensor
 from pcnav.sim.world import World
+
+CORNERED_TOLERANCE = 0.001
+"""A cornered dynamic robot may take every action within this of the most room (m)."""
 
 
 class Simulator:
@@ -75,8 +79,18 @@ class Simulator:
 
         Heading j is where action j really drives: theta_j turned by the robot's heading
         error (true - odometric; 0 in kinematic mode), see :mod:`pcnav.sim.sensing`.
+
+        A free move can always be undone on the lattice of exact moves, but a dynamic
+        robot drifts off it (millimetres; centimetres with odometry noise) and can end
+        cornered, no action free. It then gets the action(s) with the most room (within
+        1 mm): usually still clear of the walls, as the mask's margin is spent first.
         """
-        return self.sensor.mask(*self._sensor_pose())
+        xy, offset = self._sensor_pose()
+        if self.config.motion != "dynamic":
+            return self.sensor.mask(xy, offset)
+        free = self.sensor.free_distances(xy, offset)
+        mask = action_mask(free, self.sensor.step, self.sensor.footprint.clearance)
+        return mask if mask.any() else free >= free.max() - CORNERED_TOLERANCE
 
     def free_distances(self) -> np.ndarray:
         """(8,) free distance along each action's true heading (m), at most ray_range."""
