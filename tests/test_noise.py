@@ -166,3 +166,47 @@ def test_a_cornered_dynamic_robot_gets_the_action_with_the_most_room():
         sim.reset(xy)
         assert np.flatnonzero(sim.action_mask()).tolist() == [2]  # north
         assert sim.step(2) == 0
+
+
+def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
+    import csv
+
+    from sweep_helpers import TINY_CONFIG, write_tiny_experiment
+
+    from pcnav.noise_sweep import main
+    from pcnav.results import ResultStore
+
+    config = TINY_CONFIG.replace("budgets = [0, 1000]", "budgets = [1000]").replace(
+        "max_actions = 60", "max_actions = 20").replace(
+        'motion = "kinematic"\nshape = "point"',
+        'motion = "dynamic"\nshape = "body"\nnoise_levels = [0.0, 0.1]')
+    path = write_tiny_experiment(tmp_path, config)
+    out = tmp_path / "noise"
+    argv = [str(path), "--out", str(out), "--workers", "1", "--trials", "1", "--no-progress"]
+    assert main(argv) == 0
+    for level, folder in ((0.0, "noise_0"), (0.1, "noise_10")):
+        with ResultStore(out / folder / "results.sqlite") as store:
+            robot = store.trial_config("tiny", 1000, 0)["robot"]
+            assert (robot["wheel_slip"], robot["encoder_noise"]) == (level, level)
+    rows = list(csv.DictReader((out / "odometry_noise.csv").open()))
+    assert [(r["level"], r["episodes"]) for r in rows] == [("0.0", "3"), ("0.1", "3")]
+    for r in rows:
+        assert float(r["ratio_q1"]) <= float(r["ratio_median"]) <= float(r["ratio_q3"])
+    # Noiseless odometry drifts by millimetres; 10 % noise by more.
+    assert float(rows[0]["error_median"]) < 0.01
+    assert float(rows[1]["error_median"]) > float(rows[0]["error_median"])
+    assert "| tiny | 1e3 | 10 % |" in (out / "odometry_noise.md").read_text()
+    assert (out / "odometry_noise.png").stat().st_size > 10_000
+    assert main(argv + ["--tables-only"]) == 0  # from the stored results alone
+
+
+def test_a_noise_sweep_needs_levels_and_dynamic_motion(tmp_path, capsys):
+    from sweep_helpers import write_tiny_experiment
+
+    from pcnav.noise_sweep import main
+
+    path = write_tiny_experiment(tmp_path)  # kinematic, no levels
+    assert main([str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "noise_levels: must list" in capsys.readouterr().err
+    assert main([str(path), "--out", str(tmp_path / "o"), "--level", "0.01"]) == 2
+    assert "needs 'dynamic'" in capsys.readouterr().err
