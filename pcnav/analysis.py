@@ -164,8 +164,9 @@ def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = 
         idx, _, p = cells.activations(point)
         q = np.where(mask, start.learner.preferences(idx, p), -np.inf)
         theta = HEADINGS[int(np.argmax(q))]
-        ax.quiver(point[0], point[1], np.cos(theta), np.sin(theta), color="red", scale=12,
-                  width=0.009, zorder=9,
+        length = 0.4 * session.cfg.robot.step  # shorter than half the way between them
+        ax.quiver(point[0], point[1], length * np.cos(theta), length * np.sin(theta),
+                  angles="xy", scale_units="xy", scale=1.0, color="red", width=0.008, zorder=9,
                   label=None if k else "robot's greedy action at the circled positions")
     centre = top[0]
     ax.set_xlim(centre[0] - radius, centre[0] + radius)
