@@ -16,8 +16,6 @@ value is still exactly 0 were never updated and have no preference: no arrow.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +24,7 @@ from matplotlib.animation import PillowWriter
 from matplotlib.patches import Circle
 
 from pcnav.errors import PcnavError
+from pcnav.files import atomic_path
 from pcnav.plots import PATH_COLORS, plot_world
 from pcnav.report import format_budget
 
@@ -225,11 +224,9 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
     plan = [frame_indices(ep.actions, frames_per_episode) for ep in result.episodes]
     view = TopView(data.world, data.robot_radius, data.cells, dpi=dpi)
     snapshot = result.snapshot
-    fd, tmp = tempfile.mkstemp(dir=out.resolve().parent, prefix=f".{out.stem}.", suffix=".gif")
-    os.close(fd)
     name = f"{result.world} RB={format_budget(result.budget)} trial {result.trial}"
     frames = 0
-    try:
+    with atomic_path(out) as tmp:
         writer = PillowWriter(fps=fps)
         with writer.saving(view.fig, tmp, dpi):
             for ep, shown in zip(result.episodes, plan, strict=True):
@@ -248,8 +245,4 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
                         view.freeze_layout()
                     writer.grab_frame()
                     frames += 1
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return frames

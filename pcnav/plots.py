@@ -5,8 +5,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +12,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
+
+from pcnav.files import atomic_path
 
 PATH_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 """One colour per start (episodes 1-4)."""
@@ -80,13 +80,5 @@ def plot_world(world, *, fig: Figure | None = None, ax: Any = None,
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> None:
     """Write ``fig`` to ``path`` (format from the suffix) atomically."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.resolve().parent, prefix=f".{path.stem}.",
-                               suffix=path.suffix)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

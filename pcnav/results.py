@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from pcnav.errors import PcnavError
+from pcnav.files import atomic_path
 
 SCHEMA_VERSION = 1
 
@@ -277,12 +278,10 @@ class ResultStore:
 def write_episodes_csv(rows: Iterable[dict], path: str | Path) -> Path:
     """Write episode rows to CSV (booleans as 0/1, floats in full precision)."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as handle:
+    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(EPISODE_COLUMNS)
         for row in rows:
             writer.writerow([int(v) if isinstance(v, bool) else repr(v) if isinstance(v, float)
                              else v for v in (row[c] for c in EPISODE_COLUMNS)])
-    tmp.replace(path)
     return path

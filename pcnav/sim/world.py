@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +15,7 @@ import numpy as np
 
 from pcnav.config import RobotConfig, WorldConfig
 from pcnav.errors import WorldError
+from pcnav.files import atomic_path
 from pcnav.geometry import Footprint, wall_distances, wall_edges
 
 
@@ -267,11 +267,5 @@ def save_world(world: World, path: str | Path, *, header: str = "") -> None:
     """Write ``world`` as pcnav TOML, atomically (a temporary file renamed into place)."""
     path = Path(path)
     text = to_toml(world, relative_to=path.resolve().parent, header=header)
-    fd, tmp = tempfile.mkstemp(dir=path.resolve().parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
