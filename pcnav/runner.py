@@ -217,7 +217,7 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
         actions += 1
         pose = sim.pose()
         true_pose = sim.true_pose()
-        reached = bool(np.hypot(*(true_pose[:2] - world.goal)) < world.goal_radius)
+        reached = world.at_goal(true_pose[:2])
         next_idx, next_raw, next_p = cells.activations(pose[:2])
         learner.update(idx, p, action, float(reached), next_idx, next_p, reached, mask=mask)
         path_matrix.update(idx, raw, next_idx, next_raw)
