@@ -1,4 +1,4 @@
-"""The ``pcnav`` command line: ``pcnav run``, ``pcnav world ...``, ``pcnav animate``.
+"""The pcnav command line: run, world, animate, config, stuck, budget-curve, noise-sweep.
 
 Bad input (a ``PcnavError``) prints one line, ``pcnav: error: ...``, and exits 2.
 """
@@ -18,6 +18,7 @@ COMMANDS = (
     "pcnav.commands.config",
     "pcnav.commands.stuck",
     "pcnav.commands.budget_curve",
+    "pcnav.commands.noise_sweep",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 

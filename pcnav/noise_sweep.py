@@ -16,20 +16,18 @@ is stored in those folders:
 - ``odometry_noise.png``: both medians (with their interquartile bands) against the
   noise level, one line per world and budget.
 
-    python -m pcnav.noise_sweep experiments/odometry_noise.toml --out results/odometry_noise \\
-        [--workers N] [--trials N] [--level P]... [--set section.key=value]... [--tables-only]
+    pcnav noise-sweep experiments/odometry_noise.toml [--out DIR] [--workers N]
+        [--trials N] [--level P]... [--set section.key=value]... [--tables-only]
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from pcnav.config import Config, load_config
+from pcnav.config import Config
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.experiment import run_sweep
 from pcnav.report import format_budget
@@ -165,42 +163,3 @@ def write_noise_sweep(out_dir: str | Path, levels: list[float]) -> list[Path]:
     fig, _ = plot_noise_sweep(rows)
     save_figure(fig, png)
     return [table_csv, table_md, png]
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pcnav.noise_sweep",
-                                     description=__doc__.splitlines()[0])
-    parser.add_argument("config", help="noise-sweep config (TOML)")
-    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
-    parser.add_argument("--workers", type=int, help="local worker processes")
-    parser.add_argument("--trials", type=int, help="trials per world, budget and level")
-    parser.add_argument("--level", action="append", type=float,
-                        help="noise level as a fraction, e.g. 0.05 (replaces the list)")
-    parser.add_argument("--set", action="append", default=[], dest="overrides",
-                        metavar="SECTION.KEY=VALUE", help="override any config value")
-    parser.add_argument("--tables-only", action="store_true",
-                        help="run nothing: write the table and figure from stored results")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    overrides = list(args.overrides)
-    if args.trials is not None:
-        overrides.append(f"protocol.trials={args.trials}")
-    if args.level:
-        overrides.append("robot.noise_levels=[" + ", ".join(map(repr, args.level)) + "]")
-    try:
-        cfg = load_config(args.config, overrides)
-        out = Path(args.out or Path("results") / Path(args.config).stem)
-        if args.tables_only:
-            paths = write_noise_sweep(out, levels_of(cfg, args.config))
-        else:
-            paths = run_noise_sweep(cfg, out, source=args.config, workers=args.workers,
-                                    progress=not args.no_progress)
-    except PcnavError as err:
-        print(f"pcnav noise-sweep: error: {err}", file=sys.stderr)
-        return 2
-    print("odometry noise: " + ", ".join(map(str, paths)))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -173,7 +173,7 @@ def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
 
     from sweep_helpers import TINY_CONFIG, write_tiny_experiment
 
-    from pcnav.noise_sweep import main
+    from pcnav.cli import main
     from pcnav.results import ResultStore
 
     config = TINY_CONFIG.replace("budgets = [0, 1000]", "budgets = [1000]").replace(
@@ -182,7 +182,8 @@ def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
         'motion = "dynamic"\nshape = "body"\nnoise_levels = [0.0, 0.1]')
     path = write_tiny_experiment(tmp_path, config)
     out = tmp_path / "noise"
-    argv = [str(path), "--out", str(out), "--workers", "1", "--trials", "1", "--no-progress"]
+    argv = ["noise-sweep", str(path), "--out", str(out), "--workers", "1", "--trials", "1",
+            "--no-progress"]
     assert main(argv) == 0
     for level, folder in ((0.0, "noise_0"), (0.1, "noise_10")):
         with ResultStore(out / folder / "results.sqlite") as store:
@@ -203,10 +204,14 @@ def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
 def test_a_noise_sweep_needs_levels_and_dynamic_motion(tmp_path, capsys):
     from sweep_helpers import write_tiny_experiment
 
-    from pcnav.noise_sweep import main
+    from pcnav.cli import main
 
     path = write_tiny_experiment(tmp_path)  # kinematic, no levels
-    assert main([str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    out = str(tmp_path / "o")
+    assert main(["noise-sweep", str(path), "--out", out, "--no-progress"]) == 2
     assert "noise_levels: must list" in capsys.readouterr().err
-    assert main([str(path), "--out", str(tmp_path / "o"), "--level", "0.01"]) == 2
+    assert main(["noise-sweep", str(path), "--out", out, "--level", "0.01"]) == 2
     assert "needs 'dynamic'" in capsys.readouterr().err
+    assert main(["noise-sweep", str(path), "--out", out, "--level", "lots"]) == 2
+    assert "--level 'lots': not a number" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from pcnav.errors import PcnavError
+from pcnav.commands.run import parse_workers
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,18 +37,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=budget_curve)
 
 
-def _workers(text: str | None) -> int | None:
-    if text is None:
-        return None
-    try:
-        workers = int(text)
-    except ValueError:
-        raise PcnavError(f"--workers {text!r}: not an integer") from None
-    if workers < 1:
-        raise PcnavError(f"--workers {workers}: must be >= 1")
-    return workers
-
-
 def budget_curve(args: argparse.Namespace) -> int:
     from pcnav.budget_curve import run_budget_curve, strategies_of, write_budget_curve
     from pcnav.config import load_config
@@ -59,7 +47,7 @@ def budget_curve(args: argparse.Namespace) -> int:
     if args.strategy:
         overrides.append(f"replay.strategies={json.dumps(args.strategy)}")
     cfg = load_config(args.config, overrides)
-    workers = _workers(args.workers)
+    workers = parse_workers(args.workers)
     out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
     if args.tables_only:
         paths = write_budget_curve(out, strategies_of(cfg))

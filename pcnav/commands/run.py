@@ -75,7 +75,8 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
-def _workers(text: str | None) -> int | None:
+def parse_workers(text: str | None) -> int | None:
+    """A --workers value: None (the default, one per core) or a whole number >= 1."""
     if text is None:
         return None
     try:
@@ -92,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
     config_path = Path(args.config)
     cfg = load_config(config_path, flag_overrides(args))
-    workers = _workers(args.workers)
+    workers = parse_workers(args.workers)
     out = Path(args.out) if args.out else Path("results") / config_path.stem
     if cfg.protocol.kind == "detours":
         from pcnav.detours import run_detours_experiment

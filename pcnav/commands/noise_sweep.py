@@ -1,0 +1,64 @@
+"""``pcnav noise-sweep CONFIG``: one dynamic sweep per odometry-noise level, then the
+table and figure of extra step ratio and odometry error against the level
+(pcnav.noise_sweep).
+
+One resumable sweep per level in ``OUT/noise_<percent>/`` (rerunning skips the stored
+trials), then ``odometry_noise.csv``, ``odometry_noise.md`` and ``odometry_noise.png``
+in OUT. ``--level`` (repeatable, a fraction: 0.05 = 5 %) replaces ``[robot]
+noise_levels``; ``--tables-only`` runs nothing and tabulates what is stored.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pcnav.commands.run import parse_workers
+from pcnav.errors import PcnavError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "noise-sweep", help="learning against odometry noise (dynamic robot)",
+        description=__doc__.splitlines()[0])
+    parser.add_argument("config", help="noise-sweep config (TOML), e.g. "
+                        "experiments/odometry_noise.toml")
+    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
+    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
+    parser.add_argument("--trials", help="trials per world, budget and level (protocol.trials)")
+    parser.add_argument("--level", action="append", metavar="P",
+                        help="noise level as a fraction, e.g. 0.05 (repeatable; replaces "
+                             "[robot] noise_levels)")
+    parser.add_argument("--set", action="append", default=[], dest="overrides",
+                        metavar="SECTION.KEY=VALUE", help="override any config value "
+                        "(repeatable)")
+    parser.add_argument("--tables-only", action="store_true",
+                        help="run nothing: write the table and figure from stored results")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=noise_sweep)
+
+
+def noise_sweep(args: argparse.Namespace) -> int:
+    from pcnav.config import load_config
+    from pcnav.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
+
+    overrides = list(args.overrides)
+    if args.trials is not None:
+        overrides.append(f"protocol.trials={args.trials}")
+    if args.level:
+        for level in args.level:
+            try:
+                float(level)
+            except ValueError:
+                raise PcnavError(f"--level {level!r}: not a number") from None
+        overrides.append(f"robot.noise_levels=[{', '.join(args.level)}]")
+    cfg = load_config(args.config, overrides)
+    workers = parse_workers(args.workers)
+    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
+    if args.tables_only:
+        paths = write_noise_sweep(out, levels_of(cfg, args.config))
+    else:
+        paths = run_noise_sweep(cfg, out, source=args.config, workers=workers,
+                                progress=not args.no_progress)
+    print("odometry noise: " + ", ".join(map(str, paths)))
+    return 0
