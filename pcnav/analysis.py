@@ -26,7 +26,7 @@ from pcnav.errors import PcnavError
 from pcnav.geometry import HEADINGS
 from pcnav.plots import new_axes, plot_world
 from pcnav.report import format_budget
-from pcnav.runner import Session, run_episode, trial_seed
+from pcnav.runner import Session, noise_rng, run_episode, trial_seed
 
 
 @dataclass
@@ -47,14 +47,15 @@ def learner_before_episode(session: Session, world_path: str, budget: int, trial
     cfg = session.cfg
     world, cells = session.world(world_path), session.cells(world_path)
     sim = session.simulator(world_path)
-    rng = np.random.default_rng(trial_seed(cfg.protocol.seed, world.name, budget, trial))
+    seed_seq = trial_seed(cfg.protocol.seed, world.name, budget, trial)
+    rng, sim_rng = np.random.default_rng(seed_seq), noise_rng(seed_seq)
     learner = ActorCritic(len(cells.centres), cfg.learning)
     path_matrix = new_path_matrix(cells, world.segments(), cfg.robot.step * 1.5, cfg.replay)
     experience = new_experience_buffer(cfg.replay)
     for k, start_xy in enumerate(world.starts[:episode]):
         before = (learner.V.copy(), learner.Q.copy())
         record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
-                             cfg.protocol.max_actions, rng, experience)
+                             cfg.protocol.max_actions, rng, experience, sim_rng=sim_rng)
         if stored_actions is not None and record["actions"] != stored_actions[k]:
             raise ValueError(f"{world.name} RB={budget} trial {trial} episode {k + 1}: rerun "
                              f"took {record['actions']} actions, stored {stored_actions[k]}")
