@@ -165,7 +165,11 @@ def test_a_cornered_dynamic_robot_gets_the_action_with_the_most_room():
     with Simulator(pocket, DYNAMIC) as sim:
         sim.reset(xy)
         assert np.flatnonzero(sim.action_mask()).tolist() == [2]  # north
-        assert sim.step(2) == 0
+        north = sim.free_distances()[2]
+        assert north < 0.08 + 0.07  # less room than a step needs
+        assert sim.step(2) == 0  # so the robot drives only the room it has
+        moved = sim.true_pose()[1] - xy[1]
+        assert moved == pytest.approx(north - 0.07, abs=0.005) and moved < 0.08 - 0.005
 
 
 def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):

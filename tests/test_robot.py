@@ -155,4 +155,5 @@ def test_driving_into_a_wall_is_counted():
     with Simulator(world, DYNAMIC) as sim:
         sim.reset((1.1 - 0.005 - 0.07, 0.0))  # 0.07 m from the east wall's face
         assert not sim.action_mask()[0]
-        assert sim.step(0) > 0
+        assert sim.step(0) == 0  # a blocked action drives only the room it has: none here
+        assert sim.robot.execute(0) > 0  # the full step would push into the wall: counted

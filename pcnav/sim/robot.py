@@ -233,8 +233,8 @@ class DynamicRobot:
         self._w = _toward(self._w, w_goal, cfg.max_turn_acceleration * dt)
         return self._v, self._w
 
-    def execute(self, action: int) -> int:
-        """Turn to heading theta_j, drive ``step`` on odometry, stop.
+    def execute(self, action: int, distance: float | None = None) -> int:
+        """Turn to heading theta_j, drive ``distance`` (default: ``step``) on odometry, stop.
 
         Returns the robot-wall contact points summed over the action's physics steps (a
         robot pinned against a wall for the whole ``action_timeout`` counts ~1,000s).
@@ -257,8 +257,9 @@ class DynamicRobot:
         # Drive: the same braking profile along the heading, holding the heading.
         x0, y0 = odo.x, odo.y
         ux, uy = math.cos(target), math.sin(target)
+        distance = cfg.step if distance is None else distance
         while steps > 0:
-            remaining = cfg.step - ((odo.x - x0) * ux + (odo.y - y0) * uy)
+            remaining = distance - ((odo.x - x0) * ux + (odo.y - y0) * uy)
             if remaining < cfg.drive_tolerance:
                 break
             v_goal = min(cfg.max_speed, math.sqrt(2 * cfg.max_acceleration * remaining))

@@ -83,7 +83,7 @@ class Simulator:
         A free move can always be undone on the lattice of exact moves, but a dynamic
         robot drifts off it (millimetres; centimetres with odometry noise) and can end
         cornered, no action free. It then gets the action(s) with the most room (within
-        1 mm): usually still clear of the walls, as the mask's margin is spent first.
+        1 mm), and :meth:`step` drives such an action only as far as the room allows.
         """
         xy, offset = self._sensor_pose()
         if self.config.motion != "dynamic":
@@ -103,8 +103,16 @@ class Simulator:
 
     def step(self, action: int) -> int:
         """Execute action j (turn to j pi/4, drive step, stop); robot-wall contact points seen
-        (dynamic: summed over the action's physics steps; kinematic: at the new position)."""
-        return self.robot.execute(int(action))
+        (dynamic: summed over the action's physics steps; kinematic: at the new position).
+
+        A dynamic robot drives the full step when the action is free, and otherwise (the
+        cornered case of :meth:`action_mask`) only the room it has: the free distance less
+        the clearance, possibly 0 (it then only turns).
+        """
+        if self.config.motion != "dynamic":
+            return self.robot.execute(int(action))
+        room = self.free_distances()[action] - self.sensor.footprint.clearance
+        return self.robot.execute(int(action), distance=min(self.sensor.step, max(room, 0.0)))
 
     def pose(self) -> np.ndarray:
         """(3,) x, y, heading as the learner sees it: odometry (dynamic) or exact (kinematic)."""
