@@ -269,13 +269,15 @@ def test_one_step_transitions_end_one_step_from_the_centre(random_walk):
     centre = cells.centre_activations()
     for m in (0, len(rows) // 2, len(rows) - 1):
         i, j, a = rows[m], centres.targets[m], centres.actions[m]
-        lo, hi = centres.next_ptr[m], centres.next_ptr[m + 1]
+        row = centres.next_row[m]
+        lo, hi = centres.next_ptr[row], centres.next_ptr[row + 1]
         assert centres.next_idx[lo:hi].tolist() == centre.indices[
             centre.indptr[j]:centre.indptr[j + 1]].tolist()
         xy = cells.centres[i] + 0.08 * np.array([math.cos(a * math.pi / 4),
                                                  math.sin(a * math.pi / 4)])
         idx, _, p = cells.activations(xy)
-        lo, hi = one_step.next_ptr[m], one_step.next_ptr[m + 1]
+        row = one_step.next_row[m]
+        lo, hi = one_step.next_ptr[row], one_step.next_ptr[row + 1]
         assert one_step.next_idx[lo:hi].tolist() == idx.tolist()
         np.testing.assert_array_equal(one_step.next_p[lo:hi], p)
     ac = ActorCritic(len(cells), LearningConfig())

@@ -126,16 +126,16 @@ def _set_priority(heap, pos, prio, size, m, value, theta):
 
 @numba.njit(inline="always")
 def _delta(V, m, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_idx, next_p,
-           gamma):
+           next_row, gamma):
     v_s = state_value(V, act_ptr, act_idx, act_p, i)
     if goal_cell[targets[m]]:
         return 1.0 - v_s
-    return gamma * state_value(V, next_ptr, next_idx, next_p, m) - v_s
+    return gamma * state_value(V, next_ptr, next_idx, next_p, next_row[m]) - v_s
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p, next_ptr,
-                  next_idx, next_p, source, eligible, pred_ptr, pred_pairs, V, Q, gamma,
+                  next_idx, next_p, next_row, source, eligible, pred_ptr, pred_pairs, V, Q, gamma,
                   alpha_v, alpha_q, policy_gradient, bound, theta, budget):
     """The prioritised-sweeping loop; updates V and Q in place; returns the events."""
     n_pairs = targets.shape[0]
@@ -147,7 +147,7 @@ def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p,
     for m in range(n_pairs):
         if eligible[m]:
             d = _delta(V, m, source[m], targets, goal_cell, act_ptr, act_idx, act_p,
-                       next_ptr, next_idx, next_p, gamma)
+                       next_ptr, next_idx, next_p, next_row, gamma)
             size = _set_priority(heap, pos, prio, size, m, abs(d), theta)
     events = 0
     while events < budget and size > 0:
@@ -155,20 +155,20 @@ def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p,
         size = _set_priority(heap, pos, prio, size, m, -1.0, theta)  # pop
         i = source[m]
         d = _delta(V, m, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_idx,
-                   next_p, gamma)
+                   next_p, next_row, gamma)
         learn(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], d, alpha_v,
               alpha_q, policy_gradient, bound, pi)
         events += 1
         for m2 in range(row_ptr[i], row_ptr[i + 1]):
             if eligible[m2]:
                 d = _delta(V, m2, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr,
-                           next_idx, next_p, gamma)
+                           next_idx, next_p, next_row, gamma)
                 size = _set_priority(heap, pos, prio, size, m2, abs(d), theta)
         for n in range(pred_ptr[i], pred_ptr[i + 1]):
             m2 = pred_pairs[n]
             if eligible[m2]:
                 d = _delta(V, m2, source[m2], targets, goal_cell, act_ptr, act_idx, act_p,
-                           next_ptr, next_idx, next_p, gamma)
+                           next_ptr, next_idx, next_p, next_row, gamma)
                 size = _set_priority(heap, pos, prio, size, m2, abs(d), theta)
     return events
 
@@ -187,7 +187,7 @@ def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int, bound: 
         if t["goal_cell"][t["targets"][m]]:
             return 1.0 - v_s
         return lc.gamma * state_value_reference(V, t["next_ptr"], t["next_idx"],
-                                                t["next_p"], m) - v_s
+                                                t["next_p"], t["next_row"][m]) - v_s
 
     def requeue(m: int) -> None:
         if t["eligible"][m]:
@@ -241,8 +241,8 @@ def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget
         events = int(_sweep_kernel(
             tables.row_ptr, tables.targets, tables.actions, tables.goal_cell, tables.act_ptr,
             tables.act_idx, tables.act_p, tables.next_ptr, tables.next_idx, tables.next_p,
-            model.source, model.eligible, model.pred_ptr, model.pred_pairs, actor_critic.V,
-            actor_critic.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
+            tables.next_row, model.source, model.eligible, model.pred_ptr, model.pred_pairs,
+            actor_critic.V, actor_critic.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
             lc.actor_rule == "policy-gradient", float(bound), float(theta), int(budget)))
     stats = ReplayStats(events=events, sequences=events,
                         mean_sequence_length=1.0 if events else 0.0,

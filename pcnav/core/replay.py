@@ -76,9 +76,11 @@ class ReplayTables(NamedTuple):
     fraction decides keep or alias); actions, the action of each pair. goal_cell (N,) bool: the goal
     lies in the cell's field. act_ptr, act_idx, act_p: the normalised activations
     at each cell centre (CSR). startable (S,) int64: cells a sequence can start at.
-    next_ptr, next_idx, next_p: the normalised activations of each pair's next state
-    s' (CSR, one row per pair): the centre of j, or with one-step transitions the
-    point one step from p_i along the pair's action.
+    next_ptr, next_idx, next_p: normalised activations (CSR) of the next states s',
+    and next_row (pairs,): the row of pair m's s' in them. With transitions to the
+    centres these are the centre table itself (the same arrays) and the target j;
+    with one-step transitions, one row per pair: the point one step from p_i along
+    its action.
     """
 
     row_ptr: np.ndarray
@@ -94,6 +96,7 @@ class ReplayTables(NamedTuple):
     next_ptr: np.ndarray
     next_idx: np.ndarray
     next_p: np.ndarray
+    next_row: np.ndarray
 
 
 def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: float,
@@ -130,18 +133,17 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
     startable = np.flatnonzero((counts > 0) & ~goal_cell).astype(np.int64)
     centre = cells.centre_activations()
     if step is None:
-        lengths = np.diff(centre.indptr)[targets]
-        next_ptr = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        flat = (np.repeat(centre.indptr[targets] - next_ptr[:-1], lengths)
-                + np.arange(next_ptr[-1]))  # row j of the centre table, for each pair
-        next_idx, next_p = centre.indices[flat], centre.normalised[flat]
+        next_ptr, next_idx, next_p = centre.indptr, centre.indices, centre.normalised
+        next_row = targets
     else:
         heading = actions * (np.pi / 4)
         points = cells.centres[rows] + step * np.stack([np.cos(heading), np.sin(heading)], 1)
         next_ptr, next_idx, next_p = sparse_activations(cells, points)
+        next_row = np.arange(len(targets))
     return ReplayTables(row_ptr, targets.astype(np.int64), keep, alias, actions, goal_cell,
                         centre.indptr, centre.indices, centre.normalised, startable,
-                        next_ptr, next_idx.astype(np.int64), next_p)
+                        next_ptr, next_idx.astype(np.int64), next_p,
+                        next_row.astype(np.int64))
 
 
 def sparse_activations(cells: PlaceCells, points: np.ndarray):
@@ -243,12 +245,14 @@ def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, bou
                 Q[idx[n], b] += g * p[n] * pi[b]
                 if bound > 0.0:
                     Q[idx[n], b] = min(max(Q[idx[n], b], -bound), bound)
+    elif bound > 0.0:
+        g = alpha_q * delta
+        for n in range(s0, s1):
+            Q[idx[n], a] = min(max(Q[idx[n], a] + g * p[n], -bound), bound)
     else:
         g = alpha_q * delta
         for n in range(s0, s1):
             Q[idx[n], a] += g * p[n]
-            if bound > 0.0:
-                Q[idx[n], a] = min(max(Q[idx[n], a], -bound), bound)
     g = alpha_v * delta
     for n in range(s0, s1):
         V[idx[n]] += g * p[n]
@@ -256,8 +260,8 @@ def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, bou
 
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
-                   startable, next_ptr, next_idx, next_p, V, Q, gamma, alpha_v, alpha_q,
-                   policy_gradient, bound, budget, max_length, state, ends):
+                   startable, next_ptr, next_idx, next_p, next_row, to_centres, V, Q, gamma,
+                   alpha_v, alpha_q, policy_gradient, bound, budget, max_length, state, ends):
     """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
     n_start = startable.shape[0]
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
@@ -285,13 +289,35 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
                 ends[_LOOP] += 1
                 break
             # TD(0) with s = centre of i and s' = pair m's next state, weights before the update.
-            v_s = state_value(V, act_ptr, act_idx, act_p, i)
+            # (Written out rather than through state_value/learn: twice as fast here.)
+            s0 = act_ptr[i]
+            s1 = act_ptr[i + 1]
+            v_s = 0.0
+            for n in range(s0, s1):
+                v_s += act_p[n] * V[act_idx[n]]
             if goal_cell[j]:
                 delta = 1.0 - v_s
             else:
-                delta = gamma * state_value(V, next_ptr, next_idx, next_p, m) - v_s
-            learn(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
-                  alpha_v, alpha_q, policy_gradient, bound, pi)
+                v_next = 0.0
+                if to_centres:  # s' = centre of j: the small centre table, faster
+                    for n in range(act_ptr[j], act_ptr[j + 1]):
+                        v_next += act_p[n] * V[act_idx[n]]
+                else:
+                    r = next_row[m]
+                    for n in range(next_ptr[r], next_ptr[r + 1]):
+                        v_next += next_p[n] * V[next_idx[n]]
+                delta = gamma * v_next - v_s
+            if policy_gradient or bound > 0.0:
+                learn(V, Q, s0, s1, act_idx, act_p, actions[m], delta, alpha_v, alpha_q,
+                      policy_gradient, bound, pi)
+            else:
+                a = actions[m]
+                g = alpha_q * delta
+                for n in range(s0, s1):
+                    Q[act_idx[n], a] += g * act_p[n]
+                g = alpha_v * delta
+                for n in range(s0, s1):
+                    V[act_idx[n]] += g * act_p[n]
             events += 1
             length += 1
             in_sequence[j] = sequences
@@ -360,8 +386,9 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
 def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
                    ends):
     lc = ac.cfg
+    to_centres = tables.next_ptr is tables.act_ptr  # see replay_tables
     events, sequences = _replay_kernel(
-        *tables, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
+        *tables, to_centres, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
         lc.actor_rule == "policy-gradient", bound, budget, max_length, state, ends)
     return int(events), int(sequences)
 
@@ -429,7 +456,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
                       ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
     (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
-     startable, next_ptr, next_idx, next_p) = (t.tolist() for t in tables)
+     startable, next_ptr, next_idx, next_p, next_row) = (t.tolist() for t in tables)
     V, Q = ac.V.tolist(), ac.Q.tolist()
     lc = ac.cfg
     gamma, alpha_v, alpha_q = float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q)
@@ -464,7 +491,8 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
             if goal_cell[j]:
                 delta = 1.0 - v_s
             else:
-                delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p, m) - v_s
+                delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p,
+                                                      next_row[m]) - v_s
             learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
                             alpha_v, alpha_q, policy_gradient, bound)
             events += 1
