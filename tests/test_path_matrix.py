@@ -4,14 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from scripted import ARENA, BOUNDARY
 
 from pcnav.config import PlaceCellConfig
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-
-ARENA = (-1.1, 1.1, -1.5, 1.5)
-BOUNDARY = np.array([[-1.1, -1.5, 1.1, -1.5], [1.1, -1.5, 1.1, 1.5],
-                     [1.1, 1.5, -1.1, 1.5], [-1.1, 1.5, -1.1, -1.5]])
 
 
 def segment(a, b, step):

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from scripted import BOUNDARY, FAR, isolated, random_walk_matrix
 
 from pcnav.config import LearningConfig, PlaceCellConfig, ReplayConfig
 from pcnav.core.actor_critic import ActorCritic
@@ -25,18 +26,7 @@ from pcnav.core.replay import (
     xoshiro_next,
 )
 
-FAR = np.array([10.0, 10.0])  # a goal outside every field
 RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
-BOUNDARY = np.array([[-1.1, -1.5, 1.1, -1.5], [1.1, -1.5, 1.1, 1.5],
-                     [1.1, 1.5, -1.1, 1.5], [-1.1, 1.5, -1.1, -1.5]])
-
-
-def isolated(centres, path):
-    """Isolated cells at ``centres`` and a path matrix from visiting them in ``path`` order."""
-    cells = PlaceCells(centres, np.full(len(centres), 0.04), 0.001)
-    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
-    matrix.update_along(cells, cells.centres[path])
-    return cells, matrix
 
 
 def run(cells, matrix, goal, budget, seed=0, learning=None, **replay_cfg):
@@ -206,18 +196,9 @@ def test_same_seed_same_weights_other_seed_other_weights(scripted):
 
 @pytest.fixture(scope="module")
 def random_walk():
-    """A path matrix from a 2,000-step random walk on the uniform grid (0.08 m steps), a goal."""
-    cells = PlaceCells.uniform(PlaceCellConfig(), (-1.1, 1.1, -1.5, 1.5))
-    matrix = PathMatrix(cells, np.vstack([BOUNDARY, [[-0.5, 0.0, 0.5, 0.0]]]))
-    rng = np.random.default_rng(0)
-    xy, points = np.zeros(2), []
-    while len(points) < 2000:
-        step = 0.08 * np.array([math.cos(a := rng.integers(8) * math.pi / 4), math.sin(a)])
-        if (np.abs(xy + step) < [1.0, 1.4]).all():
-            xy = xy + step
-            points.append(xy)
-    matrix.update_along(cells, np.array(points))
-    return cells, matrix, points[1000]  # a goal on the walk
+    """A path matrix from a 2,000-step random walk on the uniform grid, a goal on the walk."""
+    cells, matrix, points = random_walk_matrix(2000)
+    return cells, matrix, points[1000]
 
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])

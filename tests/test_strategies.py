@@ -9,8 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from scripted import FAR, isolated, random_walk_matrix
 
-from pcnav.config import Config, LearningConfig, PlaceCellConfig, ReplayConfig
+from pcnav.config import Config, LearningConfig, ReplayConfig
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
 from pcnav.core.path_matrix import PathMatrix
@@ -24,25 +25,7 @@ from pcnav.core.strategies import (
     run_replay,
 )
 
-FAR = np.array([10.0, 10.0])  # a goal outside every field
-BOUNDARY = np.array([[-1.1, -1.5, 1.1, -1.5], [1.1, -1.5, 1.1, 1.5],
-                     [1.1, 1.5, -1.1, 1.5], [-1.1, 1.5, -1.1, -1.5]])
 CHAIN = [[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.3, 0.0]]
-
-
-def walk(cells, matrix, points):
-    previous = cells.activations(points[0])
-    for xy in points[1:]:
-        current = cells.activations(xy)
-        matrix.update(previous[0], previous[1], current[0], current[1])
-        previous = current
-
-
-def isolated(centres, path):
-    cells = PlaceCells(centres, np.full(len(centres), 0.04), 0.001)
-    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
-    walk(cells, matrix, cells.centres[path])
-    return cells, matrix
 
 
 def set_strength(matrix, i, j, value):
@@ -106,7 +89,7 @@ def test_strongest_only_keeps_one_connection_per_row():
 def test_johnson_redish_rule_hand_computed():
     cells = PlaceCells([[0.0, 0.0], [0.1, 0.0]], [0.1, 0.1], 0.001)
     matrix = PathMatrix(cells, np.zeros((0, 4)), rule="johnson-redish")
-    walk(cells, matrix, np.array([[0.02, 0.0], [0.06, 0.0]]))
+    matrix.update_along(cells, np.array([[0.02, 0.0], [0.06, 0.0]]))
     a_t, a_t1, b_t, b_t1 = (0.001 ** e for e in (0.04, 0.36, 0.64, 0.16))
     csr = matrix.to_csr()
     assert csr[0, 1] == pytest.approx(math.atan(a_t1 * (b_t1 - b_t)))
@@ -123,7 +106,7 @@ def test_johnson_redish_has_no_obstacle_inhibitor_and_replays_through_walls():
     learned = {}
     for strategy in ("path-matrix", "johnson-redish"):
         matrix = new_path_matrix(cells, wall, 0.08, ReplayConfig(strategy=strategy))
-        walk(cells, matrix, path)
+        matrix.update_along(cells, path)
         ac = ActorCritic(2, LearningConfig())
         stats = strategy_replay(strategy, cells, matrix, ac, goal, 10)
         learned[strategy] = (matrix.to_csr()[0, 1], stats.events, ac.V[0])
@@ -232,16 +215,7 @@ def test_prioritized_sweeps_back_from_the_goal_largest_delta_first():
 
 @pytest.fixture(scope="module")
 def random_walk():
-    cells = PlaceCells.uniform(PlaceCellConfig(), (-1.1, 1.1, -1.5, 1.5))
-    matrix = PathMatrix(cells, np.vstack([BOUNDARY, [[-0.5, 0.0, 0.5, 0.0]]]))
-    rng = np.random.default_rng(0)
-    xy, points = np.zeros(2), []
-    while len(points) < 1500:
-        step = 0.08 * np.array([math.cos(a := rng.integers(8) * math.pi / 4), math.sin(a)])
-        if (np.abs(xy + step) < [1.0, 1.4]).all():
-            xy = xy + step
-            points.append(xy)
-    walk(cells, matrix, np.array(points))
+    cells, matrix, points = random_walk_matrix(1500)
     return cells, matrix, points[700]
 
 
