@@ -20,7 +20,6 @@ The command line is ``pcnav budget-curve`` (pcnav.commands.budget_curve).
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -28,8 +27,8 @@ import numpy as np
 from pcnav.config import Config
 from pcnav.core.strategies import STRATEGIES
 from pcnav.errors import PcnavError
-from pcnav.experiment import run_sweep
-from pcnav.report import format_budget
+from pcnav.experiment import run_variants
+from pcnav.report import format_budget, write_rows
 from pcnav.results import ResultStore
 
 NEAR_OPTIMAL = 0.5
@@ -45,12 +44,10 @@ def strategies_of(cfg: Config) -> list[str]:
 def run_budget_curve(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
                      workers: int | None = None, progress: bool = True) -> list[Path]:
     """Run (or resume) every strategy's sweep, then write the table and the figure."""
-    out_dir = Path(out_dir)
-    for strategy in strategies_of(cfg):
-        print(f"--- strategy {strategy}", flush=True)
-        run_sweep(cfg.replace("replay", strategy=strategy, strategies=[]), out_dir / strategy,
-                  source=source, workers=workers, figures=False, progress=progress)
-    return write_budget_curve(out_dir, strategies_of(cfg))
+    variants = {strategy: cfg.replace("replay", strategy=strategy, strategies=[])
+                for strategy in strategies_of(cfg)}
+    run_variants(variants, out_dir, source=source, workers=workers, progress=progress)
+    return write_budget_curve(out_dir, list(variants))
 
 
 def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
@@ -147,11 +144,7 @@ def write_budget_curve(out_dir: str | Path, strategies: list[str]) -> list[Path]
     if not rows:
         raise PcnavError(f"{out_dir}: no stored results of strategies {', '.join(strategies)}")
     table_csv, table_md, png = (out_dir / f"budget_curve.{ext}" for ext in ("csv", "md", "png"))
-    with table_csv.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    table_md.write_text(curve_markdown(rows))
+    write_rows(rows, COLUMNS, table_csv, table_md, curve_markdown(rows))
     worlds = list(dict.fromkeys(r["world"] for r in rows))
     fig = Figure(figsize=(6.0 * len(worlds), 4.4), layout="constrained")
     FigureCanvasAgg(fig)

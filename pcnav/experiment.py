@@ -261,3 +261,13 @@ def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budg
     keys = [s.key for s in specs if (s.world, s.budget) == (world, budget)]
     return summary_line(world, budget, store.episode_rows(keys))
 
+
+def run_variants(variants: dict[str, Config], out_dir: str | Path, *, source: str = "<config>",
+                 workers: int | None = None, progress: bool = True) -> None:
+    """Run (or resume) one ordinary sweep per variant of a config, each into
+    ``out_dir/<name>/`` with the identity checks of ``pcnav run`` (the budget curve's
+    strategies, the noise sweep's levels)."""
+    for name, cfg in variants.items():
+        print(f"--- {name}", flush=True)
+        run_sweep(cfg, Path(out_dir) / name, source=source, workers=workers, figures=False,
+                  progress=progress)

@@ -22,15 +22,14 @@ is stored in those folders:
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
 from pcnav.config import Config
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.experiment import run_sweep
-from pcnav.report import format_budget
+from pcnav.experiment import run_variants
+from pcnav.report import format_budget, write_rows
 from pcnav.results import ResultStore
 
 COLUMNS = ("level", "world", "budget", "episodes", "capped", "with_contacts",
@@ -60,12 +59,9 @@ def level_config(cfg: Config, level: float) -> Config:
 def run_noise_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
                     workers: int | None = None, progress: bool = True) -> list[Path]:
     """Run (or resume) every level's sweep, then write the table and the figure."""
-    out_dir = Path(out_dir)
     levels = levels_of(cfg, source)
-    for level in levels:
-        print(f"--- noise level {level * 100:g} %", flush=True)
-        run_sweep(level_config(cfg, level), out_dir / level_name(level), source=source,
-                  workers=workers, figures=False, progress=progress)
+    run_variants({level_name(level): level_config(cfg, level) for level in levels}, out_dir,
+                 source=source, workers=workers, progress=progress)
     return write_noise_sweep(out_dir, levels)
 
 
@@ -155,11 +151,7 @@ def write_noise_sweep(out_dir: str | Path, levels: list[float]) -> list[Path]:
         raise PcnavError(f"{out_dir}: no stored results of noise levels "
                          f"{', '.join(f'{v:g}' for v in levels)}")
     table_csv, table_md, png = (out_dir / f"odometry_noise.{ext}" for ext in ("csv", "md", "png"))
-    with table_csv.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    table_md.write_text(noise_markdown(rows))
+    write_rows(rows, COLUMNS, table_csv, table_md, noise_markdown(rows))
     fig, _ = plot_noise_sweep(rows)
     save_figure(fig, png)
     return [table_csv, table_md, png]

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pcnav.files import atomic_path
+
 PAPER_TABLE1: dict[str, dict[int, tuple[float, float, float, float]]] = {
     "M000": {0: (11.750, 10.338, 13.174, 27.577), 16_000_000: (11.765, 1.054, 0.609, 0.308)},
     "M104": {0: (10.906, 8.297, 13.609, 22.308), 16_000_000: (11.656, 1.698, 0.913, 0.885)},
@@ -106,18 +108,25 @@ def table1_markdown(summaries: Sequence[dict]) -> str:
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
+def write_rows(rows: Sequence[dict], columns: Sequence[str], csv_path: Path, md_path: Path,
+               markdown: str) -> None:
+    """A table as CSV (``columns`` of ``rows``; None as empty) and as markdown, each whole."""
+    with atomic_path(csv_path) as tmp, tmp.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow(["" if row[c] is None else row[c] for c in columns])
+    with atomic_path(md_path) as tmp:
+        tmp.write_text(markdown, encoding="utf-8")
+
+
 def write_table1(rows: Iterable[dict], out_dir: str | Path,
                  worlds: Sequence[str] | None = None) -> tuple[Path, Path]:
     """Write table1.md and table1.csv into ``out_dir``; returns both paths."""
     out_dir = Path(out_dir)
     summaries = summarize(rows, worlds)
     md_path, csv_path = out_dir / "table1.md", out_dir / "table1.csv"
-    md_path.write_text(table1_markdown(summaries), encoding="utf-8")
-    with csv_path.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(TABLE_COLUMNS)
-        for s in summaries:
-            writer.writerow(["" if s[c] is None else s[c] for c in TABLE_COLUMNS])
+    write_rows(summaries, TABLE_COLUMNS, csv_path, md_path, table1_markdown(summaries))
     return md_path, csv_path
 
 

@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from pcnav.commands.run import parse_workers
+from pcnav.commands.run import add_variant_sweep_options, parse_workers
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,18 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=__doc__.splitlines()[0])
     parser.add_argument("config", help="budget-curve config (TOML), e.g. "
                         "experiments/budget_curve.toml")
-    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
-    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
-    parser.add_argument("--trials", help="trials per world, budget and strategy "
-                        "(protocol.trials)")
     parser.add_argument("--strategy", action="append", metavar="S",
                         help="replay strategy (repeatable; replaces [replay] strategies)")
-    parser.add_argument("--set", action="append", default=[], dest="overrides",
-                        metavar="SECTION.KEY=VALUE", help="override any config value "
-                        "(repeatable)")
-    parser.add_argument("--tables-only", action="store_true",
-                        help="run nothing: write the table and figure from stored results")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_variant_sweep_options(parser, "strategy")
     parser.set_defaults(func=budget_curve)
 
 

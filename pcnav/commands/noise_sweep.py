@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pcnav.commands.run import parse_workers
+from pcnav.commands.run import add_variant_sweep_options, parse_workers
 from pcnav.errors import PcnavError
 
 
@@ -23,18 +23,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=__doc__.splitlines()[0])
     parser.add_argument("config", help="noise-sweep config (TOML), e.g. "
                         "experiments/odometry_noise.toml")
-    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
-    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
-    parser.add_argument("--trials", help="trials per world, budget and level (protocol.trials)")
     parser.add_argument("--level", action="append", metavar="P",
                         help="noise level as a fraction, e.g. 0.05 (repeatable; replaces "
                              "[robot] noise_levels)")
-    parser.add_argument("--set", action="append", default=[], dest="overrides",
-                        metavar="SECTION.KEY=VALUE", help="override any config value "
-                        "(repeatable)")
-    parser.add_argument("--tables-only", action="store_true",
-                        help="run nothing: write the table and figure from stored results")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_variant_sweep_options(parser, "level")
     parser.set_defaults(func=noise_sweep)
 
 

@@ -46,6 +46,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def add_variant_sweep_options(parser: argparse.ArgumentParser, variant: str) -> None:
+    """The options of the commands that run one sweep per variant of a config
+    (budget-curve: per strategy; noise-sweep: per noise level)."""
+    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
+    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
+    parser.add_argument("--trials", help=f"trials per world, budget and {variant} "
+                        "(protocol.trials)")
+    parser.add_argument("--set", action="append", default=[], dest="overrides",
+                        metavar="SECTION.KEY=VALUE", help="override any config value "
+                        "(repeatable)")
+    parser.add_argument("--tables-only", action="store_true",
+                        help="run nothing: write the table and figure from stored results")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def parse_budget(text: str) -> str:
     """A --budget value as a TOML literal; accepts 16e6."""
     try:
