@@ -45,3 +45,14 @@ def without_seconds(csv_path: Path) -> list[str]:
     lines = csv_path.read_text().splitlines()
     column = lines[0].split(",").index("seconds")
     return [",".join(v for i, v in enumerate(line.split(",")) if i != column) for line in lines]
+
+
+def stored_tiny_run(folder: Path, *flags: str) -> Path:
+    """A real, quiet ``pcnav run`` of the tiny experiment (one worker, no figures) into
+    ``folder/results``, with extra ``flags``; returns the results folder."""
+    from pcnav.cli import main
+
+    out = folder / "results"
+    assert main(["run", str(write_tiny_experiment(folder)), "--out", str(out), "--workers", "1",
+                 "--no-figures", "--no-progress", *flags]) == 0
+    return out

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from PIL import Image
-from sweep_helpers import write_tiny_experiment
+from sweep_helpers import stored_tiny_run
 
 from pcnav.animation import TopView, frame_indices, headings_along, load_trial_animation
 from pcnav.cli import main
@@ -13,12 +13,7 @@ from pcnav.results import ResultStore
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     """A real ``pcnav run`` of the tiny experiment: one trial at RB = 0 and at RB = 1000."""
-    folder = tmp_path_factory.mktemp("animate")
-    config = write_tiny_experiment(folder)
-    out = folder / "out"
-    assert main(["run", str(config), "--out", str(out), "--trials", "1", "--workers", "1",
-                 "--no-figures", "--no-progress"]) == 0
-    return out
+    return stored_tiny_run(tmp_path_factory.mktemp("animate"), "--trials", "1")
 
 
 def stored_actions(results, budget: int) -> list[int]:

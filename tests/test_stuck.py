@@ -1,7 +1,7 @@
 """pcnav stuck: a stored capped episode rerun and drawn; anything else refused."""
 
 import pytest
-from sweep_helpers import write_tiny_experiment
+from sweep_helpers import stored_tiny_run
 
 from pcnav.analysis import comparison_markdown, load_stuck_case, oscillation, paired_comparison
 from pcnav.cli import main
@@ -10,11 +10,7 @@ from pcnav.results import ResultStore
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("stuck")
-    config = write_tiny_experiment(folder)
-    out = folder / "results"
-    assert main(["run", str(config), "--out", str(out), "--trials", "2", "--budget", "1000",
-                 "--workers", "1", "--no-figures", "--no-progress"]) == 0
+    out = stored_tiny_run(tmp_path_factory.mktemp("stuck"), "--trials", "2", "--budget", "1000")
     with ResultStore(out / "results.sqlite") as store:
         rows = store.episode_rows()
     capped = [r for r in rows if r["capped"]]
