@@ -50,7 +50,7 @@ def learner_before_episode(session: Session, world_path: str, budget: int, trial
     seed_seq = trial_seed(cfg.protocol.seed, world.name, budget, trial)
     rng, sim_rng = np.random.default_rng(seed_seq), noise_rng(seed_seq)
     learner = ActorCritic(len(cells.centres), cfg.learning)
-    path_matrix = new_path_matrix(cells, world.segments(), cfg.robot.step * 1.5, cfg.replay)
+    path_matrix = new_path_matrix(cells, world, cfg)
     experience = new_experience_buffer(cfg.replay)
     for k, start_xy in enumerate(world.starts[:episode]):
         before = (learner.V.copy(), learner.Q.copy())

@@ -67,6 +67,12 @@ class LearningConfig:
     momentum_same: float = param(0.83, "momentum weight of the previous heading", min=0.0)
     momentum_adjacent: float = param(0.06, "momentum weight of each heading at +-45 deg", min=0.0)
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
+    inhibitor: Literal["centre-line", "footprint"] = param(
+        "centre-line", "obstacle inhibitor O_ij of the path matrix: 'centre-line' cuts pairs "
+        "whose centre-to-centre segment crosses a wall (MODEL.md); 'footprint' also cuts pairs "
+        "whose segment passes closer to an interior wall than the robot's footprint radius "
+        "plus half a wall thickness, so replay teaches no move the body cannot make "
+        "('johnson-redish' has no inhibitor at all)")
 
 
 ReplayStrategy = Literal["path-matrix", "none", "max-connection", "johnson-redish", "experience",

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from pcnav.config import Config
 from pcnav.errors import PcnavError
 from pcnav.files import atomic_path
 
@@ -98,14 +99,19 @@ def world_fingerprint(world: Any) -> str:
     return hashlib.sha256(json.dumps(layout, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _first_difference(a: Any, b: Any, where: str = "") -> str | None:
-    """The dotted key of the first difference between two nested dicts, with both values."""
+def _first_difference(a: Any, b: Any, defaults: Any, where: str = "") -> str | None:
+    """The dotted key of the first difference between a stored identity ``a`` and this
+    one, ``b``, with both values. A key ``a`` lacks (results stored before pcnav had it)
+    matches when ``b`` holds its default: a new key's default is the behaviour before it."""
     if isinstance(a, dict) and isinstance(b, dict):
+        defaults = defaults if isinstance(defaults, dict) else {}
         for key in sorted(set(a) | set(b)):
             sub = f"{where}.{key}" if where else key
+            if key not in a and key in b and key in defaults and b[key] == defaults[key]:
+                continue
             if key not in a or key not in b:
                 return f"{sub} missing on one side"
-            diff = _first_difference(a[key], b[key], sub)
+            diff = _first_difference(a[key], b[key], defaults.get(key), sub)
             if diff:
                 return diff
         return None
@@ -156,7 +162,8 @@ class ResultStore:
                               (json.dumps(identity, sort_keys=True), str(SCHEMA_VERSION)))
             store._db.execute("COMMIT")
         else:
-            diff = _first_difference(json.loads(stored), identity)
+            diff = _first_difference(json.loads(stored), identity,
+                                     sweep_identity(Config().to_dict()))
             if diff:
                 store.close()
                 raise ResultsMismatchError(

@@ -153,8 +153,7 @@ class Session:
         rng = np.random.default_rng(seed_seq)
         sim_rng = noise_rng(seed_seq)
         learner = ActorCritic(len(cells.centres), self.cfg.learning)
-        path_matrix = new_path_matrix(cells, world.segments(), self.cfg.robot.step * 1.5,
-                                      self.cfg.replay)
+        path_matrix = new_path_matrix(cells, world, self.cfg)
         experience = new_experience_buffer(self.cfg.replay)
 
         episodes, replays, snapshot = [], [], {}

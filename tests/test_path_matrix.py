@@ -82,3 +82,18 @@ def test_connections_only_through_candidates_and_a_too_long_step_is_refused():
     far = cells.activations([0.0, 0.0]), cells.activations([0.5, 0.0])
     with pytest.raises(ValueError, match="step is too long"):
         matrix.update(far[0][0], far[0][1], far[1][0], far[1][1])
+
+
+def test_a_clearance_cuts_segments_passing_close_to_a_wall_tip_and_nothing_else():
+    # Centres (0, 0) and (0.2, 0); the wall's tip is 0.05 m above their segment's middle.
+    cells = PlaceCells([[0.0, 0.0], [0.2, 0.0]], [0.12, 0.12], 0.001)
+    tip_wall = np.array([[0.1, 0.05, 0.1, 0.3]])
+    path = segment([0.0, 0.0], [0.2, 0.0], 0.02)
+    for clearance, connected in ((0.0, True), (0.049, True), (0.051, False)):
+        matrix = PathMatrix(cells, tip_wall, clearance=clearance, obstacles=tip_wall)
+        matrix.update_along(cells, path)
+        assert bool(strength(matrix, 0, 1) > 0) is connected, clearance
+        assert bool(matrix.inhibitor.all()) is connected  # both directions, 1 or 0
+    # Only the obstacles count: the same wall given as a plain wall (no crossing) is harmless.
+    beside = PathMatrix(cells, tip_wall, clearance=0.1, obstacles=np.zeros((0, 4)))
+    assert beside.inhibitor.all()

@@ -123,6 +123,17 @@ def test_a_sweep_may_grow_but_not_change(tmp_path):
     assert sweep_identity(CONFIG)["protocol"]["max_actions"] == 4000
 
 
+def test_a_folder_stored_before_a_config_key_existed_still_opens_at_its_default(tmp_path):
+    path = tmp_path / "r.sqlite"
+    older = Config().to_dict()
+    del older["learning"]["inhibitor"]  # as results.sqlite files written before it existed
+    ResultStore.open(path, older).close()
+    ResultStore.open(path, CONFIG).close()  # the new key at its default: the same behaviour
+    footprint = Config().replace("learning", inhibitor="footprint").to_dict()
+    with pytest.raises(ResultsMismatchError, match=r"learning\.inhibitor missing"):
+        ResultStore.open(path, footprint)
+
+
 def test_a_world_of_the_same_name_must_be_the_same_world(tmp_path):
     with ResultStore.open(tmp_path / "r.sqlite", CONFIG) as store:
         store.check_world(_world(), "/a/M000.toml")

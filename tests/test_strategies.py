@@ -6,6 +6,7 @@ and a step i -> j gives c_ij = atan(1/2) > 0, so expectations are hand-computabl
 """
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import replay, replay_reference, replay_tables
 from pcnav.core.strategies import (
     STRATEGIES,
+    inhibitor_clearance,
     new_experience_buffer,
     new_path_matrix,
     run_replay,
@@ -104,8 +106,10 @@ def test_johnson_redish_has_no_obstacle_inhibitor_and_replays_through_walls():
     path = np.linspace([0.0, 0.0], [0.1, 0.0], 6)
     goal = np.array([0.19, 0.0])  # in cell 1's field only
     learned = {}
+    world = SimpleNamespace(segments=lambda: wall, walls=wall, wall_thickness=0.01)
     for strategy in ("path-matrix", "johnson-redish"):
-        matrix = new_path_matrix(cells, wall, 0.08, ReplayConfig(strategy=strategy))
+        cfg = Config().replace("replay", strategy=strategy).replace("robot", step=0.08 / 1.5)
+        matrix = new_path_matrix(cells, world, cfg)
         matrix.update_along(cells, path)
         ac = ActorCritic(2, LearningConfig())
         stats = strategy_replay(strategy, cells, matrix, ac, goal, 10)
@@ -294,3 +298,25 @@ def test_actor_bound_clips_replayed_actor_weights(random_walk, rule):
     replay(matrix, cells, unbounded, goal, 20_000, ReplayConfig(transition="one-step"), 3,
            step=0.08)
     assert np.abs(unbounded.Q).max() > 0.1
+
+
+def test_footprint_inhibitor_keeps_replay_a_body_width_from_interior_walls_only():
+    # A wall tip 0.06 m beside the segment between two centres, and the arena's boundary
+    # 0.05 m beside it on the other side: the body (reach 0.07 m + half a 0.01 m wall)
+    # loses the pair to the tip, the point robot and the centre-line rule keep it, and
+    # the boundary never cuts.
+    cells = PlaceCells([[0.0, 0.0], [0.2, 0.0]], [0.12, 0.12], 0.001)
+    tip = np.array([[0.1, 0.06, 0.1, 0.3]])
+    boundary = np.array([[-0.5, -0.05, 0.5, -0.05]])
+    world = SimpleNamespace(segments=lambda: np.vstack([boundary, tip]), walls=tip,
+                            wall_thickness=0.01)
+    kept = {}
+    for shape in ("point", "body"):
+        for inhibitor in ("centre-line", "footprint"):
+            cfg = Config().replace("robot", shape=shape).replace("learning", inhibitor=inhibitor)
+            kept[shape, inhibitor] = bool(new_path_matrix(cells, world, cfg).inhibitor.all())
+    assert kept == {("point", "centre-line"): True, ("point", "footprint"): True,
+                    ("body", "centre-line"): True, ("body", "footprint"): False}
+    assert inhibitor_clearance(Config().replace("learning", inhibitor="footprint"), 0.01) == 0.005
+    body = Config().replace("robot", shape="body").replace("learning", inhibitor="footprint")
+    assert inhibitor_clearance(body, 0.01) == pytest.approx(0.05 + 0.02 + 0.005)

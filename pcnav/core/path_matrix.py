@@ -5,7 +5,10 @@ After every online step t -> t+1, for every pair i != j of cells active at t or 
     c_ij <- O_ij * (c_ij + atan((P'_i(t+1) + P'_i(t)) / 2 * (P'_j(t+1) - P'_j(t))))
 
 with the UNnormalised activations P'. O_ij, the obstacle inhibitor, is 0 when the
-segment between the two centres properly crosses a wall.
+segment between the two centres properly crosses a wall. With a ``clearance`` > 0
+(pcnav's body robot, ``[learning] inhibitor = 'footprint'``) it is also 0 when the
+segment passes within ``clearance`` of one of the ``obstacles`` (the interior
+walls): a robot of that radius could not follow it.
 
 Which pairs can ever change: a cell active only at t and another active only at
 t+1 can be up to r_i + r_j + |x_{t+1} - x_t| apart, so every ordered pair closer
@@ -34,7 +37,7 @@ import scipy.sparse
 from scipy.spatial import cKDTree
 
 from pcnav.core.place_cells import PlaceCells
-from pcnav.geometry import crosses_any_wall
+from pcnav.geometry import crosses_any_wall, segment_distances
 
 RULES = ("paper", "johnson-redish")
 """Path-matrix learning rules: the paper's Eq. 10 and Johnson & Redish's original."""
@@ -45,11 +48,13 @@ class PathMatrix:
 
     cells: the place cells; walls: (K, 4) wall segments including the arena's
     boundary; max_step: the longest step between two updates (m); rule: one of
-    RULES; inhibitor: whether O_ij blocks connections across walls.
+    RULES; inhibitor: whether O_ij blocks connections across walls; clearance (m):
+    O_ij also blocks segments closer than this to one of ``obstacles`` (K', 4).
     """
 
     def __init__(self, cells: PlaceCells, walls: np.ndarray, max_step: float = 0.08,
-                 rule: str = "paper", inhibitor: bool = True):
+                 rule: str = "paper", inhibitor: bool = True, clearance: float = 0.0,
+                 obstacles: np.ndarray | None = None):
         if rule not in RULES:
             raise ValueError(f"path matrix rule must be one of {RULES}, not {rule!r}")
         self.n_cells = len(cells)
@@ -63,6 +68,9 @@ class PathMatrix:
         close = distance <= radii[i] + radii[j] + self.max_step + 1e-12
         i, j = i[close], j[close]
         free = ~crosses_any_wall(centres[i], centres[j], np.asarray(walls, dtype=float))
+        if clearance > 0.0 and obstacles is not None and len(obstacles):
+            segments = np.hstack([centres[i], centres[j]])
+            free &= segment_distances(segments, obstacles).min(axis=1) >= clearance
         if not inhibitor:
             free = np.ones_like(free)
         rows, cols = np.concatenate([i, j]), np.concatenate([j, i])

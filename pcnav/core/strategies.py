@@ -26,24 +26,41 @@ import typing
 
 import numpy as np
 
-from pcnav.config import ReplayConfig, ReplayStrategy
+from pcnav.config import Config, ReplayConfig, ReplayStrategy
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import ReplayStats, replay, replay_tables, transition_step
+from pcnav.geometry import Footprint
 
 STRATEGIES: tuple[str, ...] = typing.get_args(ReplayStrategy)
 """Every replay strategy, in the order of the config's documentation."""
 
 
-def new_path_matrix(cells: PlaceCells, walls: np.ndarray, max_step: float,
-                    cfg: ReplayConfig) -> PathMatrix:
-    """A trial's empty path matrix, with the learning rule the strategy needs."""
-    if cfg.strategy == "johnson-redish":
-        return PathMatrix(cells, walls, max_step, rule="johnson-redish", inhibitor=False)
-    return PathMatrix(cells, walls, max_step)
+def inhibitor_clearance(cfg: Config, wall_thickness: float) -> float:
+    """How far (m) a path-matrix segment must stay from interior walls: 0 for the
+    'centre-line' inhibitor; for 'footprint', the footprint's radius plus half a wall."""
+    if cfg.learning.inhibitor == "centre-line":
+        return 0.0
+    return Footprint.of(cfg.robot).radius + wall_thickness / 2.0
+
+
+def new_path_matrix(cells: PlaceCells, world, cfg: Config) -> PathMatrix:
+    """A trial's empty path matrix, with the learning rule and inhibitor the config asks.
+
+    world: anything with ``segments()`` (every wall, boundary included), ``walls``
+    (the interior ones) and ``wall_thickness`` (m), as :class:`pcnav.sim.world.World`.
+    Steps between updates are at most 1.5 robot steps (a dynamic move may overshoot).
+    """
+    max_step = cfg.robot.step * 1.5
+    if cfg.replay.strategy == "johnson-redish":
+        return PathMatrix(cells, world.segments(), max_step, rule="johnson-redish",
+                          inhibitor=False)
+    return PathMatrix(cells, world.segments(), max_step,
+                      clearance=inhibitor_clearance(cfg, world.wall_thickness),
+                      obstacles=np.asarray(world.walls, dtype=float).reshape(-1, 4))
 
 
 def new_experience_buffer(cfg: ReplayConfig) -> ExperienceBuffer | None:
