@@ -21,12 +21,11 @@ from matplotlib.figure import Figure
 
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.path_matrix import PathMatrix
-from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
 from pcnav.errors import PcnavError
 from pcnav.geometry import HEADINGS
 from pcnav.plots import new_axes, plot_world
 from pcnav.report import format_budget
-from pcnav.runner import Session, noise_rng, run_episode, trial_seed
+from pcnav.runner import Session, TrialRun
 
 
 @dataclass
@@ -44,27 +43,25 @@ def learner_before_episode(session: Session, world_path: str, budget: int, trial
     """Rerun a trial up to ``episode``, run that episode too, and return the learner as it
     was before it. stored_actions: the stored actions per episode, checked against the
     rerun (a ValueError if they differ: the trial is not reproducible with this code)."""
-    cfg = session.cfg
-    world, cells = session.world(world_path), session.cells(world_path)
-    sim = session.simulator(world_path)
-    seed_seq = trial_seed(cfg.protocol.seed, world.name, budget, trial)
-    rng, sim_rng = np.random.default_rng(seed_seq), noise_rng(seed_seq)
-    learner = ActorCritic(len(cells.centres), cfg.learning)
-    path_matrix = new_path_matrix(cells, world, cfg)
-    experience = new_experience_buffer(cfg.replay)
-    for k, start_xy in enumerate(world.starts[:episode]):
-        before = (learner.V.copy(), learner.Q.copy())
-        record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
-                             cfg.protocol.max_actions, rng, experience, sim_rng=sim_rng)
+    run = TrialRun(session, world_path, budget, trial)
+    learner, world = run.learner, run.world
+    if not 1 <= episode <= len(world.starts):
+        raise ValueError(f"episode {episode}: a trial has episodes 1-{len(world.starts)}")
+
+    def rerun(k: int) -> dict:
+        record = run.episode(k)
         if stored_actions is not None and record["actions"] != stored_actions[k]:
             raise ValueError(f"{world.name} RB={budget} trial {trial} episode {k + 1}: rerun "
                              f"took {record['actions']} actions, stored {stored_actions[k]}")
-        if k + 1 == episode:
-            learner.V, learner.Q = before
-            return EpisodeStart(learner, path_matrix, episode, record)
-        run_replay(cfg.replay, path_matrix, experience, cells, learner, world.goal, budget,
-                   seed=int(rng.integers(2**63)), step=cfg.robot.step)
-    raise ValueError(f"episode {episode}: a trial has episodes 1-{len(world.starts)}")
+        return record
+
+    for k in range(episode - 1):
+        rerun(k)
+        run.replay()
+    before = (learner.V.copy(), learner.Q.copy())
+    record = rerun(episode - 1)
+    learner.V, learner.Q = before
+    return EpisodeStart(learner, run.path_matrix, episode, record)
 
 
 class StuckCaseError(PcnavError):

@@ -22,6 +22,7 @@ from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
+from pcnav.core.replay import ReplayStats
 from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
 from pcnav.geometry import Footprint
 from pcnav.sim.planner import min_actions
@@ -145,27 +146,17 @@ class Session:
 
     def run_trial(self, world_path: str, budget: int, trial: int) -> TrialResult:
         """Run one trial of ``budget`` replay events on the world at ``world_path``."""
-        world = self.world(world_path)
-        cells = self.cells(world_path)
+        run = TrialRun(self, world_path, budget, trial)
+        world, learner = run.world, run.learner
         optimal = self.optimal_actions(world_path)
-        sim = self.simulator(world_path)
-        seed_seq = trial_seed(self.cfg.protocol.seed, world.name, budget, trial)
-        rng = np.random.default_rng(seed_seq)
-        sim_rng = noise_rng(seed_seq)
-        learner = ActorCritic(len(cells.centres), self.cfg.learning)
-        path_matrix = new_path_matrix(cells, world, self.cfg)
-        experience = new_experience_buffer(self.cfg.replay)
-
         episodes, replays, snapshot = [], [], {}
         value_per_episode, greedy_per_episode = [], []
         online_seconds = replay_seconds = 0.0
-        for k, start_xy in enumerate(world.starts):
+        for k in range(len(world.starts)):
             value_per_episode.append(learner.V.copy())
             greedy_per_episode.append(learner.greedy_actions())
             t0 = time.perf_counter()
-            record = run_episode(sim, cells, learner, path_matrix, world, start_xy,
-                                 self.cfg.protocol.max_actions, rng, experience,
-                                 sim_rng=sim_rng)
+            record = run.episode(k)
             seconds = time.perf_counter() - t0
             online_seconds += seconds
             episodes.append(EpisodeRecord(
@@ -174,21 +165,53 @@ class Session:
                 extra_step_ratio=extra_step_ratio(record["actions"], optimal[k]),
                 seconds=seconds, **record))
             if k < len(world.starts) - 1:
-                stats = run_replay(self.cfg.replay, path_matrix, experience, cells, learner,
-                                   world.goal, budget, seed=int(rng.integers(2**63)),
-                                   step=self.cfg.robot.step)
+                stats = run.replay()
                 replay_seconds += stats.seconds
                 replays.append(asdict(stats))
             if k == 0:
-                strongest, strength = path_matrix.strongest_connections()
+                strongest, strength = run.path_matrix.strongest_connections()
                 snapshot = {"value": learner.V.copy(), "greedy": learner.greedy_actions(),
                             "strongest": strongest, "strength": strength}
         snapshot["value_per_episode"] = np.stack(value_per_episode)
         snapshot["greedy_per_episode"] = np.stack(greedy_per_episode)
         return TrialResult(world=world.name, budget=budget, trial=trial,
-                           seed=int(seed_seq.generate_state(1)[0]), episodes=episodes,
+                           seed=int(run.seed_seq.generate_state(1)[0]), episodes=episodes,
                            replays=replays, online_seconds=online_seconds,
                            replay_seconds=replay_seconds, snapshot=snapshot)
+
+
+class TrialRun:
+    """One trial, phase by phase: a fresh learner, path matrix and (for experience
+    replay) transition buffer, and the trial's random streams (:func:`trial_seed`).
+
+    Call :meth:`episode` for episodes 0, 1, ... in order with :meth:`replay` between
+    them; every rerun of the same calls gives the same trial, draw for draw.
+    """
+
+    def __init__(self, session: Session, world_path: str, budget: int, trial: int):
+        self.cfg = session.cfg
+        self.world = session.world(world_path)
+        self.cells = session.cells(world_path)
+        self.sim = session.simulator(world_path)
+        self.budget = budget
+        self.seed_seq = trial_seed(self.cfg.protocol.seed, self.world.name, budget, trial)
+        self.rng = np.random.default_rng(self.seed_seq)
+        self.sim_rng = noise_rng(self.seed_seq)
+        self.learner = ActorCritic(len(self.cells.centres), self.cfg.learning)
+        self.path_matrix = new_path_matrix(self.cells, self.world, self.cfg)
+        self.experience = new_experience_buffer(self.cfg.replay)
+
+    def episode(self, k: int) -> dict:
+        """Online episode k (0-based) from start k + 1; returns :func:`run_episode`'s fields."""
+        return run_episode(self.sim, self.cells, self.learner, self.path_matrix, self.world,
+                           self.world.starts[k], self.cfg.protocol.max_actions, self.rng,
+                           self.experience, sim_rng=self.sim_rng)
+
+    def replay(self) -> ReplayStats:
+        """One replay phase of the trial's budget (its seed drawn from the trial's stream)."""
+        return run_replay(self.cfg.replay, self.path_matrix, self.experience, self.cells,
+                          self.learner, self.world.goal, self.budget,
+                          seed=int(self.rng.integers(2**63)), step=self.cfg.robot.step)
 
 
 def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
