@@ -136,8 +136,11 @@ def _delta(V, m, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_
 @numba.njit(cache=True, error_model="numpy")
 def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p, next_ptr,
                   next_idx, next_p, next_row, source, eligible, pred_ptr, pred_pairs, V, Q, gamma,
-                  alpha_v, alpha_q, policy_gradient, bound, theta, budget):
-    """The prioritised-sweeping loop; updates V and Q in place; returns the events."""
+                  alpha_v, alpha_q, policy_gradient, bound, theta, budget, centre_next):
+    """The prioritised-sweeping loop; updates V and Q in place; returns the events.
+
+    centre_next: the next state of pair i -> j is the centre of j (its row in the
+    next-state table is j's row in the centre table)."""
     n_pairs = targets.shape[0]
     heap = np.empty(n_pairs, dtype=np.int64)
     pos = np.full(n_pairs, -1, dtype=np.int64)
@@ -159,16 +162,24 @@ def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p,
         learn(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], d, alpha_v,
               alpha_q, policy_gradient, bound, pi)
         events += 1
+        # V(p_i), the same for every pair leaving i and, with centre transitions, the
+        # next state's value of every pair entering i: computed once (same arithmetic).
+        v_i = state_value(V, act_ptr, act_idx, act_p, i)
         for m2 in range(row_ptr[i], row_ptr[i + 1]):
             if eligible[m2]:
-                d = _delta(V, m2, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr,
-                           next_idx, next_p, next_row, gamma)
+                if goal_cell[targets[m2]]:
+                    d = 1.0 - v_i
+                else:
+                    d = gamma * state_value(V, next_ptr, next_idx, next_p, next_row[m2]) - v_i
                 size = _set_priority(heap, pos, prio, size, m2, abs(d), theta)
         for n in range(pred_ptr[i], pred_ptr[i + 1]):
             m2 = pred_pairs[n]
             if eligible[m2]:
-                d = _delta(V, m2, source[m2], targets, goal_cell, act_ptr, act_idx, act_p,
-                           next_ptr, next_idx, next_p, next_row, gamma)
+                if centre_next and not goal_cell[i]:
+                    d = gamma * v_i - state_value(V, act_ptr, act_idx, act_p, source[m2])
+                else:
+                    d = _delta(V, m2, source[m2], targets, goal_cell, act_ptr, act_idx, act_p,
+                               next_ptr, next_idx, next_p, next_row, gamma)
                 size = _set_priority(heap, pos, prio, size, m2, abs(d), theta)
     return events
 
@@ -218,6 +229,14 @@ def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int, bound: 
     return events
 
 
+def _centre_next(tables: ReplayTables) -> bool:
+    """Whether each pair's next state is its target's centre (MODEL.md's transitions)."""
+    return bool(np.array_equal(tables.next_row, tables.targets)
+                and np.array_equal(tables.next_ptr, tables.act_ptr)
+                and np.array_equal(tables.next_idx, tables.act_idx)
+                and np.array_equal(tables.next_p, tables.act_p))
+
+
 def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget: int,
                          theta: float, bound: float = 0.0,
                          reference: bool = False) -> ReplayStats:
@@ -243,7 +262,8 @@ def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget
             tables.act_idx, tables.act_p, tables.next_ptr, tables.next_idx, tables.next_p,
             tables.next_row, model.source, model.eligible, model.pred_ptr, model.pred_pairs,
             actor_critic.V, actor_critic.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-            lc.actor_rule == "policy-gradient", float(bound), float(theta), int(budget)))
+            lc.actor_rule == "policy-gradient", float(bound), float(theta), int(budget),
+            _centre_next(tables)))
     stats = ReplayStats(events=events, sequences=events,
                         mean_sequence_length=1.0 if events else 0.0,
                         converged=events < budget)
