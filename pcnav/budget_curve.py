@@ -34,6 +34,10 @@ from pcnav.results import ResultStore
 NEAR_OPTIMAL = 0.5
 """The reading's threshold: median extra step ratio at or below this is near-optimal."""
 
+READING_THRESHOLDS = (NEAR_OPTIMAL, 1.0)
+"""The table's "smallest RB with median <= x" columns: near-optimal, and within twice
+the optimal path (the coarser mark, for strategies that never get near-optimal)."""
+
 COLUMNS = ("world", "strategy", "budget", "median", "q1", "q3", "episodes", "capped")
 
 
@@ -74,10 +78,11 @@ def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
     return sorted(rows, key=lambda r: (r["world"], strategies.index(r["strategy"]), r["budget"]))
 
 
-def smallest_near_optimal_budget(rows: list[dict], world: str, strategy: str) -> int | None:
-    """The smallest budget whose median is <= NEAR_OPTIMAL (None: never reached)."""
+def smallest_budget_within(rows: list[dict], world: str, strategy: str,
+                           threshold: float = NEAR_OPTIMAL) -> int | None:
+    """The smallest budget whose median is <= threshold (None: never reached)."""
     budgets = [r["budget"] for r in rows if (r["world"], r["strategy"]) == (world, strategy)
-               and r["median"] <= NEAR_OPTIMAL]
+               and r["median"] <= threshold]
     return min(budgets) if budgets else None
 
 
@@ -87,8 +92,8 @@ def curve_markdown(rows: list[dict]) -> str:
     for world in dict.fromkeys(r["world"] for r in rows):
         lines += [f"**{world}** (episodes 2-4; median [Q1, Q3], capped episodes in brackets)",
                   "", "| strategy | " + " | ".join(f"RB={format_budget(b)}" for b in budgets)
-                  + f" | smallest RB with median <= {NEAR_OPTIMAL} |",
-                  "|---" * (len(budgets) + 2) + "|"]
+                  + "".join(f" | smallest RB with median <= {x}" for x in READING_THRESHOLDS)
+                  + " |", "|---" * (len(budgets) + 1 + len(READING_THRESHOLDS)) + "|"]
         for strategy in dict.fromkeys(r["strategy"] for r in rows if r["world"] == world):
             cells = {r["budget"]: r for r in rows
                      if (r["world"], r["strategy"]) == (world, strategy)}
@@ -97,9 +102,10 @@ def curve_markdown(rows: list[dict]) -> str:
                 r = cells.get(b)
                 text.append("-" if r is None else f"{r['median']:.2f} [{r['q1']:.2f}, "
                             f"{r['q3']:.2f}]" + (f" ({r['capped']})" if r["capped"] else ""))
-            best = smallest_near_optimal_budget(rows, world, strategy)
-            lines.append(f"| {strategy} | " + " | ".join(text)
-                         + f" | {'never' if best is None else format_budget(best)} |")
+            for x in READING_THRESHOLDS:
+                best = smallest_budget_within(rows, world, strategy, x)
+                text.append("never" if best is None else format_budget(best))
+            lines.append(f"| {strategy} | " + " | ".join(text) + " |")
         lines.append("")
     return "\n".join(lines)
 

@@ -4,7 +4,7 @@ import csv
 
 from sweep_helpers import write_tiny_experiment
 
-from pcnav.budget_curve import curve_markdown, smallest_near_optimal_budget
+from pcnav.budget_curve import curve_markdown, smallest_budget_within
 from pcnav.cli import main
 from pcnav.results import ResultStore
 
@@ -29,15 +29,18 @@ def test_budget_curve_runs_one_sweep_per_strategy_and_tabulates_them(tmp_path):
     assert main(argv + ["--tables-only"]) == 0  # from the stored results alone
 
 
-def test_reading_finds_the_smallest_near_optimal_budget():
+def test_reading_finds_the_smallest_budget_within_each_threshold():
     rows = [{"world": "W", "strategy": "a", "budget": b, "median": m, "q1": m, "q3": m,
              "episodes": 3, "capped": 0} for b, m in ((0, 9.0), (10, 0.6), (100, 0.4), (1000, 0.5))]
     rows.append({"world": "W", "strategy": "b", "budget": 0, "median": 3.0, "q1": 2.0,
                  "q3": 4.0, "episodes": 3, "capped": 1})
-    assert smallest_near_optimal_budget(rows, "W", "a") == 100
-    assert smallest_near_optimal_budget(rows, "W", "b") is None
+    assert smallest_budget_within(rows, "W", "a") == 100  # near-optimal: median <= 0.5
+    assert smallest_budget_within(rows, "W", "a", 1.0) == 10
+    assert smallest_budget_within(rows, "W", "b") is None
     text = curve_markdown(rows)
-    assert "| a |" in text and "never |" in text and "3.00 [2.00, 4.00] (1)" in text
+    assert "median <= 0.5 | smallest RB with median <= 1.0 |" in text
+    assert "| 100 | 10 |" in text
+    assert "| b | 3.00 [2.00, 4.00] (1) | - | - | - | never | never |" in text
 
 
 def test_a_bad_strategy_is_one_line_exit_2(tmp_path, capsys):
