@@ -1,0 +1,35 @@
+"""Why prioritised sweeping stops improving with budget (README, budget curve).
+
+Runs episode 1 of a few M204 trials of the budget curve, then prioritised-sweeping
+phases of growing budgets from the same learner, and prints which place cells the
+replay updated and how large the actor weights grew. Run from the repository root:
+
+    .venv/bin/python examples/prioritized_stall.py
+"""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+
+from pcnav.config import load_config
+from pcnav.core.prioritized import prioritized_sweeping
+from pcnav.core.replay import replay_tables
+from pcnav.runner import Session, TrialRun
+
+cfg = load_config("experiments/budget_curve.toml").replace(
+    "replay", strategy="prioritized", strategies=[])
+session = Session(cfg)
+world_path = str(Path("worlds/M204.toml").resolve())
+for trial in range(3):
+    run = TrialRun(session, world_path, budget=1_000_000, trial=trial)
+    run.episode(0)
+    tables = replay_tables(run.path_matrix, run.cells, run.world.goal, cfg.replay.threshold)
+    to_goal = np.linalg.norm(run.cells.centres - run.world.goal, axis=1)  # (N,) m
+    for budget in (10**3, 10**4, 10**5, 10**6):
+        learner = copy.deepcopy(run.learner)
+        prioritized_sweeping(tables, learner, budget, cfg.replay.priority_threshold)
+        updated = np.flatnonzero((learner.Q != run.learner.Q).any(axis=1))
+        print(f"trial {trial}, {budget:>9,} events: {len(updated)} cells updated "
+              f"(median {np.median(to_goal[updated]):.2f} m from the goal), "
+              f"max |Q| {np.abs(learner.Q).max():,.0f}")
