@@ -3,17 +3,19 @@ level, seeded determinism (robot, runner, Gymnasium env), kinematic refusal, the
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from test_scene import cluttered_world
 
-from pcnav.config import Config, RobotConfig
+from pcnav.config import Config, RobotConfig, load_config
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.runner import Session, noise_rng, trial_seed
+from pcnav.runner import Session, TrialRun, noise_rng, trial_seed
 from pcnav.sim.simulator import Simulator
 
 DYNAMIC = RobotConfig(motion="dynamic", shape="body")
+REPO = Path(__file__).resolve().parents[1]
 OPEN = cluttered_world(0)
 SQUARE = [0, 2, 4, 6] * 8
 """32 actions around a 0.16 m square: a noiseless robot ends where it began."""
@@ -150,19 +152,19 @@ def test_a_noisy_environment_is_seeded_by_reset():
     assert math.isfinite(rollouts[0].sum())
 
 
-def test_a_cornered_dynamic_robot_gets_the_action_with_the_most_room():
+@pytest.mark.parametrize("robot", [RobotConfig(shape="body"), DYNAMIC],
+                         ids=["kinematic", "dynamic"])
+def test_a_cornered_robot_gets_the_action_with_the_most_room_and_drives_only_that(robot):
     """Off the lattice a dynamic robot can end with no free action (seen on M204 after 637
-    noiseless actions, ~5 mm of drift); it then gets the heading with the most room."""
+    noiseless actions, ~5 mm of drift); any robot then gets the heading with the most
+    room."""
     from pcnav.sim.world import World
 
     walls = np.array([[0.95, 1.2, 0.95, 1.5], [0.9, 1.28, 1.1, 1.28]])
     pocket = World("pocket", (-1.1, 1.1, -1.5, 1.5), walls, np.zeros((0, 2)),
                    np.array([0.5, 1.0]), 0.1, 0.01)
     xy = (1.025, 1.355)  # 0.07 m from the east, west and south faces, 0.14 m from the north
-    with Simulator(pocket, RobotConfig(shape="body")) as kinematic:
-        kinematic.reset(xy)
-        assert not kinematic.action_mask().any()  # the exact robot keeps the plain rule
-    with Simulator(pocket, DYNAMIC) as sim:
+    with Simulator(pocket, robot) as sim:
         sim.reset(xy)
         assert np.flatnonzero(sim.action_mask()).tolist() == [2]  # north
         north = sim.free_distances()[2]
@@ -170,6 +172,20 @@ def test_a_cornered_dynamic_robot_gets_the_action_with_the_most_room():
         assert sim.step(2) == 0  # so the robot drives only the room it has
         moved = sim.true_pose()[1] - xy[1]
         assert moved == pytest.approx(north - 0.07, abs=0.005) and moved < 0.08 - 0.005
+
+
+def test_the_kinematic_body_trial_that_once_ended_cornered_runs_through():
+    """Kinematic body robot, M104, RB = 0, trial 34 of experiments/table1_dynamic.toml:
+    in episode 2, 0.6 mm from the arena's west wall, PyBullet's ray along that wall
+    reported a hit at distance 0, so no action was free and the sweep stopped on 'no
+    free action'. The robot now takes the action with the most room."""
+    cfg = load_config(REPO / "experiments" / "table1_dynamic.toml").replace(
+        "robot", motion="kinematic")
+    run = TrialRun(Session(cfg), str(REPO / "worlds" / "M104.toml"), budget=0, trial=34)
+    run.episode(0)
+    run.replay()
+    record = run.episode(1)
+    assert record["contacts"] == 0 and record["actions"] > 0
 
 
 def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):

@@ -332,9 +332,12 @@ class KinematicRobot:
         self.x, self.y, self.heading = float(xy[0]), float(xy[1]), wrap(heading)
         self._place(self.body, [self.x, self.y, self._z], yaw_quaternion(self.heading))
 
-    def execute(self, action: int) -> int:
-        """Jump ``step`` along theta_j; wall contact points at the new position."""
+    def execute(self, action: int, distance: float | None = None) -> int:
+        """Jump ``distance`` (default: ``step``) along theta_j; wall contact points at the
+        new position."""
         dx, dy = self._moves[action]
+        if distance is not None:
+            dx, dy = dx * distance / self.cfg.step, dy * distance / self.cfg.step
         self.x += dx
         self.y += dy
         self.heading = self._headings[action]

@@ -42,6 +42,7 @@ class Simulator:
         except BaseException:
             self.client.disconnect()
             raise
+        self._sensed: tuple | None = None  # (xy, heading offset, free distances) last sensed
         self.reset(self._home(world))
 
     @property
@@ -69,10 +70,12 @@ class Simulator:
         draws from it.
         """
         self.robot.reset(xy, heading, rng)
+        self._sensed = None
 
     def load_world(self, world: World) -> None:
         """Swap in another world's walls (same client); reset() the robot before stepping."""
         self.scene.load_world(world)
+        self._sensed = None
 
     def action_mask(self) -> np.ndarray:
         """(8,) bool: action j is free, from one ray cast batch at the TRUE position.
@@ -80,15 +83,17 @@ class Simulator:
         Heading j is where action j really drives: theta_j turned by the robot's heading
         error (true - odometric; 0 in kinematic mode), see :mod:`pcnav.sim.sensing`.
 
-        A free move can always be undone on the lattice of exact moves, but a dynamic
-        robot drifts off it (millimetres; centimetres with odometry noise) and can end
-        cornered, no action free. It then gets the action(s) with the most room (within
-        1 mm), and :meth:`step` drives such an action only as far as the room allows.
+        A free move can always be undone in exact geometry, but a robot can still end
+        cornered, no action free: a dynamic robot drifts off the lattice of exact moves
+        (millimetres; centimetres with odometry noise), and PyBullet's ray test can
+        report a hit at distance 0 for a ray that starts within a millimetre of a wall
+        face and runs along it (seen once in 4,000 kinematic body trials). The robot
+        then gets the action(s) with the most room (within 1 mm), and :meth:`step`
+        drives such an action only as far as the room allows.
         """
         xy, offset = self._sensor_pose()
-        if self.config.motion != "dynamic":
-            return self.sensor.mask(xy, offset)
         free = self.sensor.free_distances(xy, offset)
+        self._sensed = (xy, offset, free)
         mask = action_mask(free, self.sensor.step, self.sensor.footprint.clearance)
         return mask if mask.any() else free >= free.max() - CORNERED_TOLERANCE
 
@@ -105,14 +110,23 @@ class Simulator:
         """Execute action j (turn to j pi/4, drive step, stop); robot-wall contact points seen
         (dynamic: summed over the action's physics steps; kinematic: at the new position).
 
-        A dynamic robot drives the full step when the action is free, and otherwise (the
+        The robot moves the full step when the action is free, and otherwise (the
         cornered case of :meth:`action_mask`) only the room it has: the free distance less
         the clearance, possibly 0 (it then only turns).
         """
-        if self.config.motion != "dynamic":
+        free = self._free_here()[action]
+        step, clearance = self.sensor.step, self.sensor.footprint.clearance
+        if action_mask(free, step, clearance):
             return self.robot.execute(int(action))
-        room = self.free_distances()[action] - self.sensor.footprint.clearance
-        return self.robot.execute(int(action), distance=min(self.sensor.step, max(room, 0.0)))
+        return self.robot.execute(int(action), distance=min(step, max(free - clearance, 0.0)))
+
+    def _free_here(self) -> np.ndarray:
+        """(8,) free distances at the current true pose: those of the last action_mask()
+        call if the robot has not moved since, else a fresh ray cast."""
+        xy, offset = self._sensor_pose()
+        if self._sensed is not None and self._sensed[:2] == (xy, offset):
+            return self._sensed[2]
+        return self.sensor.free_distances(xy, offset)
 
     def pose(self) -> np.ndarray:
         """(3,) x, y, heading as the learner sees it: odometry (dynamic) or exact (kinematic)."""
