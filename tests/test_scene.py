@@ -79,11 +79,13 @@ def test_walls_share_collision_shapes_and_block_the_robot():
     with Simulator(world, RobotConfig(shape="body")) as sim:
         assert len(sim.scene._shapes) == 3  # 2.2 m, 3.0 m and 0.25 m boxes
         assert sim.client.getNumJoints(sim.scene.walls) == 24
-        # The kinematic body pushed into the middle of a wall touches it.
+        # The kinematic body pushed into the middle of a wall touches it (the robot's own
+        # move: Simulator.step would drive only the room the mask sees, here none).
         x, y = 0.5 * (world.walls[0, :2] + world.walls[0, 2:])
-        sim.reset((x, y))
         sim.reset((x - 0.08, y))
-        assert sim.step(0) > 0
+        assert sim.robot.execute(0) > 0
+        sim.reset((x - 0.08, y))
+        assert sim.step(0) == 0 and sim.true_pose()[0] < x
 
 
 def test_connect_prints_nothing(capfd):
