@@ -87,7 +87,7 @@ class Simulator:
         cornered, no action free: a dynamic robot drifts off the lattice of exact moves
         (millimetres; centimetres with odometry noise), and PyBullet's ray test can
         report a hit at distance 0 for a ray that starts within a millimetre of a wall
-        face and runs along it (seen once in 4,000 kinematic body trials). The robot
+        face and runs along it (seen once, in a kinematic body trial). The robot
         then gets the action(s) with the most room (within 1 mm), and :meth:`step`
         drives such an action only as far as the room allows.
         """
