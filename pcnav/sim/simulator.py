@@ -42,7 +42,8 @@ class Simulator:
         except BaseException:
             self.client.disconnect()
             raise
-        self._sensed: tuple | None = None  # (xy, heading offset, free distances) last sensed
+        self._moves = 0  # counts moves and resets: what action_mask() sensed is for _moves
+        self._sensed: tuple | None = None  # (_moves, free distances, plain mask) last sensed
         self.reset(self._home(world))
 
     @property
@@ -70,12 +71,12 @@ class Simulator:
         draws from it.
         """
         self.robot.reset(xy, heading, rng)
-        self._sensed = None
+        self._moves += 1
 
     def load_world(self, world: World) -> None:
         """Swap in another world's walls (same client); reset() the robot before stepping."""
         self.scene.load_world(world)
-        self._sensed = None
+        self._moves += 1
 
     def action_mask(self) -> np.ndarray:
         """(8,) bool: action j is free, from one ray cast batch at the TRUE position.
@@ -93,8 +94,8 @@ class Simulator:
         """
         xy, offset = self._sensor_pose()
         free = self.sensor.free_distances(xy, offset)
-        self._sensed = (xy, offset, free)
         mask = action_mask(free, self.sensor.step, self.sensor.footprint.clearance)
+        self._sensed = (self._moves, free, mask)
         return mask if mask.any() else free >= free.max() - CORNERED_TOLERANCE
 
     def free_distances(self) -> np.ndarray:
@@ -114,19 +115,14 @@ class Simulator:
         cornered case of :meth:`action_mask`) only the room it has: the free distance less
         the clearance, possibly 0 (it then only turns).
         """
-        free = self._free_here()[action]
-        step, clearance = self.sensor.step, self.sensor.footprint.clearance
-        if action_mask(free, step, clearance):
+        if self._sensed is None or self._sensed[0] != self._moves:
+            self.action_mask()  # not sensed since the last move
+        _, free, mask = self._sensed
+        self._moves += 1
+        if mask[action]:
             return self.robot.execute(int(action))
-        return self.robot.execute(int(action), distance=min(step, max(free - clearance, 0.0)))
-
-    def _free_here(self) -> np.ndarray:
-        """(8,) free distances at the current true pose: those of the last action_mask()
-        call if the robot has not moved since, else a fresh ray cast."""
-        xy, offset = self._sensor_pose()
-        if self._sensed is not None and self._sensed[:2] == (xy, offset):
-            return self._sensed[2]
-        return self.sensor.free_distances(xy, offset)
+        room = free[action] - self.sensor.footprint.clearance
+        return self.robot.execute(int(action), distance=min(self.sensor.step, max(room, 0.0)))
 
     def pose(self) -> np.ndarray:
         """(3,) x, y, heading as the learner sees it: odometry (dynamic) or exact (kinematic)."""
