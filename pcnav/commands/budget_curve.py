@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from pcnav.commands.run import add_variant_sweep_options, parse_workers
+from pcnav.commands.run import add_variant_sweep_options, run_variant_sweep_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,20 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def budget_curve(args: argparse.Namespace) -> int:
     from pcnav.budget_curve import run_budget_curve, strategies_of, write_budget_curve
-    from pcnav.config import load_config
 
-    overrides = list(args.overrides)
-    if args.trials is not None:
-        overrides.append(f"protocol.trials={args.trials}")
-    if args.strategy:
-        overrides.append(f"replay.strategies={json.dumps(args.strategy)}")
-    cfg = load_config(args.config, overrides)
-    workers = parse_workers(args.workers)
-    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
-    if args.tables_only:
-        paths = write_budget_curve(out, strategies_of(cfg))
-    else:
-        paths = run_budget_curve(cfg, out, source=args.config, workers=workers,
-                                 progress=not args.no_progress)
-    print("budget curve: " + ", ".join(map(str, paths)))
-    return 0
+    strategies = [f"replay.strategies={json.dumps(args.strategy)}"] if args.strategy else []
+    return run_variant_sweep_command(args, strategies, run=run_budget_curve,
+                                     write=write_budget_curve, variants_of=strategies_of,
+                                     what="budget curve")

@@ -11,9 +11,8 @@ noise_levels``; ``--tables-only`` runs nothing and tabulates what is stored.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from pcnav.commands.run import add_variant_sweep_options, parse_workers
+from pcnav.commands.run import add_variant_sweep_options, run_variant_sweep_command
 from pcnav.errors import PcnavError
 
 
@@ -31,26 +30,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def noise_sweep(args: argparse.Namespace) -> int:
-    from pcnav.config import load_config
     from pcnav.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
 
-    overrides = list(args.overrides)
-    if args.trials is not None:
-        overrides.append(f"protocol.trials={args.trials}")
+    levels = []
     if args.level:
         for level in args.level:
             try:
                 float(level)
             except ValueError:
                 raise PcnavError(f"--level {level!r}: not a number") from None
-        overrides.append(f"robot.noise_levels=[{', '.join(args.level)}]")
-    cfg = load_config(args.config, overrides)
-    workers = parse_workers(args.workers)
-    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
-    if args.tables_only:
-        paths = write_noise_sweep(out, levels_of(cfg, args.config))
-    else:
-        paths = run_noise_sweep(cfg, out, source=args.config, workers=workers,
-                                progress=not args.no_progress)
-    print("odometry noise: " + ", ".join(map(str, paths)))
-    return 0
+        levels.append(f"robot.noise_levels=[{', '.join(args.level)}]")
+    return run_variant_sweep_command(
+        args, levels, run=run_noise_sweep, write=write_noise_sweep,
+        variants_of=lambda cfg: levels_of(cfg, args.config), what="odometry noise")

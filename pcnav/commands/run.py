@@ -61,6 +61,29 @@ def add_variant_sweep_options(parser: argparse.ArgumentParser, variant: str) -> 
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list[str], *,
+                              run, write, variants_of, what: str) -> int:
+    """The body of a command made with :func:`add_variant_sweep_options`: load the config
+    (with --set, --trials and ``variant_overrides``), then run (or, with --tables-only,
+    only tabulate) the sweeps into --out; prints where the table and figure are.
+
+    run(cfg, out, source=, workers=, progress=) and write(out, variants) return the paths
+    written; variants_of(cfg) lists the config's variants."""
+    overrides = list(args.overrides)
+    if args.trials is not None:
+        overrides.append(f"protocol.trials={args.trials}")
+    cfg = load_config(args.config, overrides + variant_overrides)
+    workers = parse_workers(args.workers)
+    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
+    if args.tables_only:
+        paths = write(out, variants_of(cfg))
+    else:
+        paths = run(cfg, out, source=args.config, workers=workers,
+                    progress=not args.no_progress)
+    print(f"{what}: " + ", ".join(map(str, paths)))
+    return 0
+
+
 def parse_budget(text: str) -> str:
     """A --budget value as a TOML literal; accepts 16e6."""
     try:
