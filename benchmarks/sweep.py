@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 from pcnav.config import load_config
-from pcnav.experiment import run_sweep
-from pcnav.runner import Session
+from pcnav.experiment.sweep import run_sweep
+from pcnav.experiment.trial import Session
 
 TABLE1 = Path(__file__).resolve().parents[1] / "experiments" / "table1.toml"
 

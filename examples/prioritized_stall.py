@@ -15,7 +15,7 @@ import numpy as np
 from pcnav.config import load_config
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import replay_tables
-from pcnav.runner import Session, TrialRun
+from pcnav.experiment.trial import Session, TrialRun
 
 cfg = load_config("experiments/budget_curve.toml").replace(
     "replay", strategy="prioritized", strategies=[])

@@ -1,5 +1,5 @@
 import sys
 
-from pcnav.cli import main
+from pcnav.cli.main import main
 
 sys.exit(main())

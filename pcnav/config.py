@@ -102,8 +102,8 @@ class ReplayConfig:
     priority_threshold: float = param(
         1e-6, "'prioritized': pairs with |delta| <= this leave the queue", min=0.0)
     strategies: list[ReplayStrategy] = param(
-        [], "strategies a budget-curve sweep compares (pcnav.budget_curve); 'pcnav run' uses "
-        "'strategy' only")
+        [], "strategies a budget-curve sweep compares (pcnav.studies.budget_curve); 'pcnav run' "
+        "uses 'strategy' only")
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,7 @@ class RobotConfig:
     """The robot, its motion and its action-validity rule (MODEL.md section 8)."""
 
     motion: Literal["kinematic", "dynamic"] = param(
-        "kinematic", "'kinematic': exact 0.08 m moves; 'dynamic': wheels and odometry")
+        "kinematic", "'kinematic': moves of exactly one step; 'dynamic': wheels and odometry")
     shape: Literal["point", "body"] = param(
         "point", "'point': the paper's point robot; 'body': pcnav's differential-drive body")
     step: float = param(0.08, "distance of one action (m)", min=0.0)
@@ -164,8 +164,8 @@ class RobotConfig:
         "increment, drawn per wheel at every physics step (independent steps: the error of "
         "one action's rotation shrinks as 1/sqrt(its steps))", min=0.0, max=1.0)
     noise_levels: list[float] = param(
-        [], "levels a noise sweep runs (pcnav.noise_sweep), each setting both wheel_slip and "
-        "encoder_noise; 'pcnav run' uses those two only", min=0.0, max=0.25)
+        [], "levels a noise sweep runs (pcnav.studies.noise_sweep), each setting both "
+        "wheel_slip and encoder_noise; 'pcnav run' uses those two only", min=0.0, max=0.25)
 
 
 @dataclass(frozen=True)
@@ -187,7 +187,7 @@ class ProtocolConfig:
 class DetoursConfig:
     """The path-matrix property experiment (MODEL.md section 7, the paper's Fig. 4).
 
-    The robot walks, in 0.08 m steps, from a start straight toward the goal; at a
+    The robot walks, in steps of robot.step, from a start straight toward the goal; at a
     fraction of the way (the detour cell) it takes a detour that comes back to
     the same point (a loop, or an out-and-back deviation to the side), then walks
     on to the goal. Only the first world of ``[protocol].worlds`` is used.
@@ -327,8 +327,11 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     return section, name, value
 
 
-def load_config(path: str | Path | None, overrides: typing.Iterable[str] = ()) -> Config:
-    """Read a TOML experiment config (None: all defaults) and apply ``--set`` overrides.
+def load_config(path: str | Path | None,
+                overrides: typing.Iterable[str | tuple[str, str, Any]] = ()) -> Config:
+    """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
+    ``--set`` texts ``section.key=value``, or (section, key, value) triples of values a
+    command line flag has already parsed. Both are checked like values in the file.
 
     Relative world paths in ``[protocol].worlds`` are resolved against the config
     file's folder, so a config runs the same from any working directory.
@@ -352,10 +355,11 @@ def load_config(path: str | Path | None, overrides: typing.Iterable[str] = ()) -
             data["protocol"]["worlds"] = [
                 str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
                 else w for w in worlds]
-    for text in overrides:
-        section, name, value = parse_override(text)
+    for override in overrides:
+        section, name, value = (parse_override(override) if isinstance(override, str)
+                                else override)
         if not isinstance(data.setdefault(section, {}), dict):
-            raise ConfigError(f"--set {text!r}: [{section}] is not a table")
+            raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
     return from_dict(data, source)
 

@@ -50,7 +50,7 @@ def without_seconds(csv_path: Path) -> list[str]:
 def stored_tiny_run(folder: Path, *flags: str) -> Path:
     """A real, quiet ``pcnav run`` of the tiny experiment (one worker, no figures) into
     ``folder/results``, with extra ``flags``; returns the results folder."""
-    from pcnav.cli import main
+    from pcnav.cli.main import main
 
     out = folder / "results"
     assert main(["run", str(write_tiny_experiment(folder)), "--out", str(out), "--workers", "1",

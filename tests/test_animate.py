@@ -5,9 +5,9 @@ import pytest
 from PIL import Image
 from sweep_helpers import stored_tiny_run
 
-from pcnav.animation import TopView, frame_indices, headings_along, load_trial_animation
-from pcnav.cli import main
-from pcnav.results import ResultStore
+from pcnav.cli.main import main
+from pcnav.experiment.store import ResultStore, open_stored_trial
+from pcnav.report.animation import TopView, TrialAnimation, frame_indices, headings_along
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_headings_follow_the_moves():
 
 
 def test_the_greedy_field_has_one_arrow_per_learned_cell_along_its_action(results):
-    data = load_trial_animation(results, 0, budget=1000)
+    data = TrialAnimation.of(open_stored_trial(results, 0, budget=1000))
     snapshot = data.trial.snapshot
     learned = snapshot["value_per_episode"][2] != 0
     assert 0 < learned.sum() < len(learned)  # the goal was reached: some cells learned

@@ -90,7 +90,7 @@ def test_round_trip_through_dict():
 
 
 def test_pcnav_config_prints_a_config_that_loads_back(tmp_path, capsys):
-    from pcnav.cli import main
+    from pcnav.cli.main import main
 
     assert main(["config", "--set", "replay.threshold=0.002", "--set", "protocol.trials=3"]) == 0
     printed = capsys.readouterr().out

@@ -7,14 +7,15 @@ import pytest
 
 from pcnav.config import load_config
 from pcnav.core.place_cells import PlaceCells
-from pcnav.detours import (
+from pcnav.sim.world import load_world
+from pcnav.studies.detours import (
     measure_path,
+    plot_detour,
     run_detours,
     run_detours_experiment,
     scripted_paths,
     walk,
 )
-from pcnav.sim.world import load_world
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -64,13 +65,13 @@ def test_experiment_writes_table_and_figure(tmp_path):
     cfg = load_config(REPO / "experiments/detours.toml")
     results = run_detours_experiment(cfg, tmp_path)
     assert [r.name for r in results] == ["loop", "deviation"]
-    assert (tmp_path / "figures/detours.png").stat().st_size > 10_000
+    assert (tmp_path / "figures/detours.png").read_bytes()[:4] == b"\x89PNG"
     table = (tmp_path / "detours.md").read_text()
     assert table.count("| yes |") == 2
 
 
 def test_pcnav_run_dispatches_the_detours_experiment(tmp_path, capsys):
-    from pcnav.cli import main
+    from pcnav.cli.main import main
 
     assert main(["run", str(REPO / "experiments/detours.toml"), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
@@ -80,3 +81,20 @@ def test_pcnav_run_dispatches_the_detours_experiment(tmp_path, capsys):
                  "--set", "detours.start=9"]) == 2
     assert "detours.start: M000 has starts 1-4" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_figure_draws_the_walked_path_and_each_cell_strongest_connection(open_world):
+    cfg = load_config(REPO / "experiments/detours.toml")
+    cells = PlaceCells.for_world(cfg.place_cells, open_world)
+    result = run_detours(cfg, open_world, cells)[0]
+    fig, ax = plot_detour(result, cells, open_world)
+    (walked,) = [line for line in ax.get_lines() if line.get_label() == "walked path"]
+    np.testing.assert_array_equal(walked.get_xydata(), result.positions)
+    (arrows,) = ax.collections
+    has = result.strongest >= 0
+    np.testing.assert_allclose(arrows.get_offsets(), cells.centres[has])
+    np.testing.assert_allclose(np.stack([arrows.U, arrows.V], axis=1),
+                               cells.centres[result.strongest[has]] - cells.centres[has])
+    (circle,) = [line for line in ax.get_lines() if line.get_label() == "detour cell"]
+    np.testing.assert_array_equal(circle.get_xydata()[0], cells.centres[result.cell])
+    assert "holds" in ax.get_title()

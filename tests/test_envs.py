@@ -84,18 +84,22 @@ def test_a_masked_random_policy_never_touches_a_wall_kinematic(make, robot):
     env = make(world=str(M204), robot=robot)
     env.action_space.seed(3)
     obs, info = env.reset(seed=3)
-    contacts = blocked = resets = 0
+    contacts = blocked = goals = 0
+    visited = set()
     for _ in range(5000):
         obs, reward, terminated, truncated, info = env.step(
             env.action_space.sample(mask=info["action_mask"]))
         contacts += info["contacts"]
         blocked += info["blocked"]
+        goals += terminated
+        visited.add(tuple(np.round(info["true_pose"][:2], 3)))
         assert env.observation_space.contains(obs)
         if terminated or truncated:
-            resets += 1
             obs, info = env.reset()
     assert (contacts, blocked) == (0, 0)
-    assert resets >= 1  # it did get somewhere, not stuck in a corner
+    # It got somewhere, not stuck in a corner: thousands of places, and the goal (twice
+    # with this seed, the step cap being 4000).
+    assert goals >= 1 and len(visited) > 1000
 
 
 def test_a_masked_random_policy_never_touches_a_wall_dynamic(make):

@@ -11,7 +11,7 @@ from test_scene import cluttered_world
 
 from pcnav.config import Config, RobotConfig, load_config
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.runner import Session, TrialRun, noise_rng, trial_seed
+from pcnav.experiment.trial import Session, TrialRun, noise_rng, trial_seed
 from pcnav.sim.simulator import Simulator
 
 DYNAMIC = RobotConfig(motion="dynamic", shape="body")
@@ -190,11 +190,13 @@ def test_the_kinematic_body_trial_that_once_ended_cornered_runs_through():
 
 def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
     import csv
+    import statistics
 
     from sweep_helpers import TINY_CONFIG, write_tiny_experiment
 
-    from pcnav.cli import main
-    from pcnav.results import ResultStore
+    from pcnav.cli.main import main
+    from pcnav.experiment.store import ResultStore
+    from pcnav.studies.noise_sweep import noise_rows, plot_noise_sweep
 
     config = TINY_CONFIG.replace("budgets = [0, 1000]", "budgets = [1000]").replace(
         "max_actions = 60", "max_actions = 20").replace(
@@ -211,20 +213,29 @@ def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
             assert (robot["wheel_slip"], robot["encoder_noise"]) == (level, level)
     rows = list(csv.DictReader((out / "odometry_noise.csv").open()))
     assert [(r["level"], r["episodes"]) for r in rows] == [("0.0", "3"), ("0.1", "3")]
-    for r in rows:
-        assert float(r["ratio_q1"]) <= float(r["ratio_median"]) <= float(r["ratio_q3"])
+    for r, folder in zip(rows, ("noise_0", "noise_10"), strict=True):
+        with ResultStore(out / folder / "results.sqlite") as store:
+            ratios = [e["extra_step_ratio"] for e in store.episode_rows() if e["episode"] >= 2]
+        assert [float(r[f"ratio_{k}"]) for k in ("q1", "median", "q3")] == pytest.approx(
+            statistics.quantiles(ratios, n=4, method="inclusive"), abs=1e-12)
     # Noiseless odometry drifts by millimetres; 10 % noise by more.
     assert float(rows[0]["error_median"]) < 0.01
     assert float(rows[1]["error_median"]) > float(rows[0]["error_median"])
     assert "| tiny | 1e3 | 10 % |" in (out / "odometry_noise.md").read_text()
-    assert (out / "odometry_noise.png").stat().st_size > 10_000
+    fig, axes = plot_noise_sweep(noise_rows(out, [0.0, 0.1]))
+    (ratio_line,), (error_line,) = axes[0].get_lines(), axes[1].get_lines()
+    assert ratio_line.get_xdata().tolist() == error_line.get_xdata().tolist() == [0.0, 10.0]
+    assert ratio_line.get_ydata().tolist() == [float(r["ratio_median"]) for r in rows]
+    assert error_line.get_ydata().tolist() == [float(r["error_median"]) for r in rows]
+    assert ratio_line.get_label() == "tiny, RB=1e3"
+    assert (out / "odometry_noise.png").read_bytes()[:4] == b"\x89PNG"
     assert main(argv + ["--tables-only"]) == 0  # from the stored results alone
 
 
 def test_a_noise_sweep_needs_levels_and_dynamic_motion(tmp_path, capsys):
     from sweep_helpers import write_tiny_experiment
 
-    from pcnav.cli import main
+    from pcnav.cli.main import main
 
     path = write_tiny_experiment(tmp_path)  # kinematic, no levels
     out = str(tmp_path / "o")

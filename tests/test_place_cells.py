@@ -1,6 +1,7 @@
 """Place cells (MODEL.md section 2): layouts, activations, the centre table."""
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -123,3 +124,20 @@ def test_authors_layout_is_the_uniform_grid(uniform):
     cells = PlaceCells.from_csv(SCS / "u16_20.csv", 0.001)
     np.testing.assert_allclose(cells.centres, uniform.centres, atol=1e-12)
     np.testing.assert_allclose(cells.radii, uniform.radii)
+
+
+def test_a_world_that_names_its_layout_runs_with_it_unless_the_config_names_one(tmp_path):
+    (tmp_path / "own.csv").write_text("x,y,r\n0.0,0.0,0.2\n0.1,0.1,0.2\n")
+    (tmp_path / "config.csv").write_text("x,y,r\n0.5,0.5,0.3\n")
+    arena = WorldConfig().arena
+    world = SimpleNamespace(arena=arena, place_cells=str(tmp_path / "own.csv"),
+                            source=str(tmp_path / "w.toml"))
+    plain = SimpleNamespace(arena=arena, place_cells=None, source=str(tmp_path / "w.toml"))
+    grid = PlaceCellConfig()
+    np.testing.assert_array_equal(PlaceCells.for_world(grid, world).centres,
+                                  [[0.0, 0.0], [0.1, 0.1]])
+    assert len(PlaceCells.for_world(grid, plain)) == grid.columns * grid.rows
+    # A CSV layout of the config wins over the world's, and is relative to the world file.
+    csv_layout = PlaceCellConfig(layout="config.csv")
+    for w in (world, plain):
+        np.testing.assert_array_equal(PlaceCells.for_world(csv_layout, w).centres, [[0.5, 0.5]])

@@ -14,17 +14,10 @@ from scripted import BOUNDARY, FAR, isolated, random_walk_matrix
 
 from pcnav.config import LearningConfig, PlaceCellConfig, ReplayConfig
 from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.kernels import next_uniform, seed_state, uniform_reference, xoshiro_next
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-from pcnav.core.replay import (
-    _alias_table,
-    _next_uniform,
-    replay,
-    replay_reference,
-    replay_tables,
-    seed_state,
-    xoshiro_next,
-)
+from pcnav.core.replay import _alias_table, replay, replay_reference, replay_tables
 
 RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
 
@@ -43,8 +36,10 @@ def test_prng_matches_hand_computed_xoshiro_and_splitmix_outputs():
     python_state = [1, 2, 3, 4]
     assert [xoshiro_next(python_state) for _ in range(2)] == [11520, 0]
     kernel_state = np.array([1, 2, 3, 4], dtype=np.uint64)
-    assert [_next_uniform(kernel_state) for _ in range(2)] == [(11520 >> 11) * 2.0 ** -53, 0.0]
+    assert [next_uniform(kernel_state) for _ in range(2)] == [(11520 >> 11) * 2.0 ** -53, 0.0]
     assert kernel_state.tolist() == python_state
+    twin_state = [1, 2, 3, 4]
+    assert [uniform_reference(twin_state) for _ in range(2)] == [(11520 >> 11) * 2.0 ** -53, 0.0]
     with pytest.raises(ValueError):
         seed_state(-1)
 

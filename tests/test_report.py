@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from pcnav.report import (
+from pcnav.report.tables import (
     format_budget,
     paper_value,
     summarize,

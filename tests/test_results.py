@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 
 from pcnav.config import Config
-from pcnav.results import (
+from pcnav.experiment.records import (
     EPISODE_COLUMNS,
-    ResultsMismatchError,
-    ResultStore,
-    sweep_identity,
+    EpisodeRecord,
+    TrialResult,
     write_episodes_csv,
 )
-from pcnav.runner import EpisodeRecord, TrialResult
+from pcnav.experiment.store import ResultsMismatchError, ResultStore, sweep_identity
 from pcnav.sim.world import World
 
 

@@ -6,8 +6,8 @@ import csv
 import pytest
 from sweep_helpers import TINY_CONFIG, write_tiny_experiment
 
-from pcnav.cli import main
-from pcnav.commands.run import flag_overrides
+from pcnav.cli.main import main
+from pcnav.cli.run import flag_overrides
 from pcnav.config import load_config
 
 
@@ -37,13 +37,15 @@ def test_the_default_folder_is_results_slash_the_config_stem(tmp_path, monkeypat
     assert main(["run", "tiny.toml", "--trials", "1", "--budget", "0", "--workers", "1",
                  "--no-figures", "--no-progress"]) == 0
     assert (tmp_path / "results" / "tiny" / "episodes.csv").is_file()
-    assert config.is_file()
+    # Nothing written anywhere else: beside the config and its worlds, only results/tiny.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results", config.name, "worlds"]
+    assert [p.name for p in (tmp_path / "results").iterdir()] == ["tiny"]
 
 
 def test_flags_become_config_values(tmp_path, monkeypatch):
     config = write_tiny_experiment(tmp_path)
     monkeypatch.chdir(tmp_path / "worlds")
-    from pcnav.cli import build_parser
+    from pcnav.cli.main import build_parser
     args = build_parser().parse_args(
         ["run", str(config), "--trials", "7", "--seed", "3", "--motion", "dynamic",
          "--world", "tiny.toml", "--world", "other.toml", "--budget", "0", "--budget", "16e6",

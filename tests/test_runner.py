@@ -1,11 +1,11 @@
-"""Episodes and trials (pcnav.runner): the records, the protocol, the seeds."""
+"""Episodes and trials (pcnav.experiment.trial): the records, the protocol, the seeds."""
 
 import numpy as np
 import pytest
 from sweep_helpers import write_tiny_experiment
 
 from pcnav.config import load_config
-from pcnav.runner import Session, extra_step_ratio, trial_seed
+from pcnav.experiment.trial import Session, extra_step_ratio, trial_seed
 
 
 @pytest.fixture(scope="module")

@@ -1,11 +1,12 @@
 """pcnav stuck: a stored capped episode rerun and drawn; anything else refused."""
 
+import numpy as np
 import pytest
 from sweep_helpers import stored_tiny_run
 
-from pcnav.analysis import comparison_markdown, load_stuck_case, oscillation, paired_comparison
-from pcnav.cli import main
-from pcnav.results import ResultStore
+from pcnav.cli.main import main
+from pcnav.experiment.store import ResultStore
+from pcnav.studies.stuck import load_stuck_case, oscillation, stuck_figure
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +33,22 @@ def test_a_capped_episode_is_rerun_exactly_and_drawn(results, tmp_path, capsys):
     assert case.start.record["capped"]
     points, counts = oscillation(case.start.record["true_xy"])
     assert counts.sum() == 61 and (counts[:-1] >= counts[1:]).all()
+    fig, ax = stuck_figure(case)
+    (trajectory,) = [line for line in ax.get_lines() if line.get_label().startswith("episode")]
+    np.testing.assert_array_equal(trajectory.get_xydata(), case.start.record["true_xy"])
+    (circled,) = [c for c in ax.collections if c.get_label().startswith("most visited")]
+    np.testing.assert_array_equal(circled.get_offsets(), points[:3])
+    x0, x1 = ax.get_xlim()
+    assert (x0 + x1) / 2 == pytest.approx(points[0][0]) and "capped" in ax.get_title()
     png = tmp_path / "stuck.png"
     assert main(_argv(out, capped, png)) == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "60 actions" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("change, message", [
     ({}, "reached the goal"),
-    ({"trial": 7}, "no trial tiny RB=1e3 trial 7"),
+    ({"trial": 7}, "--trial 7: no such trial of tiny RB=1e3 (stored: 0-1)"),
     ({"episode": 5}, "has episodes 1-4"),
 ])
 def test_anything_but_a_stored_capped_episode_is_one_line_exit_2(results, tmp_path, capsys,
@@ -51,26 +59,3 @@ def test_anything_but_a_stored_capped_episode_is_one_line_exit_2(results, tmp_pa
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and err.startswith("pcnav: error:")
     assert not png.exists()
-
-
-def _rows(ratios, capped=()):
-    return [{"world": "W", "budget": 100, "trial": t, "episode": 2, "start": 2,
-             "extra_step_ratio": x, "capped": t in capped} for t, x in enumerate(ratios)]
-
-
-def test_paired_comparison_medians_capped_counts_and_interval():
-    base = _rows([0.1, 0.2, 0.3, 0.4, 9.0], capped={4})
-    remedy = _rows([0.1, 0.2, 0.5, 0.4, 0.6])
-    noise = [{**r, "budget": 0} for r in _rows([50.0] * 5)]  # another budget: ignored
-    (row,) = paired_comparison(base + noise, remedy, 100, resamples=500)
-    assert row["trials"] == 5 and row["baseline"] == (0.3, 0.2, 0.4)
-    assert row["remedy"] == (0.4, 0.2, 0.5)
-    assert (row["capped_baseline"], row["capped_remedy"]) == (1, 0)
-    assert row["difference"] == pytest.approx(0.1)
-    low, high = row["interval"]
-    # A resampled median lies within the values: remedy 0.1-0.6, baseline 0.1-9.
-    assert -8.9 <= low <= 0.1 <= high <= 0.5
-    same = paired_comparison(base, base, 100, resamples=200)[0]
-    assert same["interval"] == (0.0, 0.0)  # paired: identical sweeps differ by exactly 0
-    assert "+0.10 [" in comparison_markdown([row], "bound") and "(1)" in \
-        comparison_markdown([row], "bound")

@@ -12,7 +12,7 @@ import time
 import pytest
 from sweep_helpers import TINY_CONFIG, without_seconds, write_tiny_experiment
 
-from pcnav.cli import main
+from pcnav.cli.main import main
 
 TRIALS = 3
 TOTAL = 2 * TRIALS  # budgets 0 and 1000

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pcnav.cli import main
+from pcnav.cli.main import main
 
 REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
 
@@ -62,7 +62,7 @@ def test_plot_writes_a_png(tmp_path, capsys):
 def test_plot_world_composes_on_given_axes():
     from matplotlib.figure import Figure
 
-    from pcnav.plots import plot_world
+    from pcnav.report.plots import plot_world
     from pcnav.sim.world import load_world
 
     w = load_world(Path(__file__).resolve().parents[1] / "worlds/M000.toml")

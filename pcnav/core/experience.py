@@ -1,13 +1,13 @@
 """Experience replay: the online transitions, as they happened, replayed uniformly.
 
-The runner appends every online step (s, a, r, s', terminal) to an
+A trial (pcnav.experiment.trial) appends every online step (s, a, r, s', terminal) to an
 :class:`ExperienceBuffer`; a replay phase of budget B then draws B transitions
 uniformly (with replacement) from the buffer and applies to each the same TD(0)
 update as online. States are stored as their sparse normalised activations. When
 the buffer is full the oldest transition is dropped. As in path-matrix replay, the
 'policy-gradient' actor rule takes pi(s) over all 8 actions (no mask, no momentum).
 
-Randomness: the xoshiro256** stream of :mod:`pcnav.core.replay`, one uniform per
+Randomness: the xoshiro256** stream of :mod:`pcnav.core.kernels`, one uniform per
 event; the numba kernel and the plain-Python reference give bit-identical V and Q.
 """
 
@@ -19,18 +19,16 @@ import numba
 import numpy as np
 
 from pcnav.core.actor_critic import ActorCritic
-from pcnav.core.replay import (
-    ReplayStats,
-    _next_uniform,
+from pcnav.core.kernels import (
     learn,
     learn_reference,
+    next_uniform,
     seed_state,
     state_value,
     state_value_reference,
-    xoshiro_next,
+    uniform_reference,
 )
-
-_TWO_M53 = 2.0 ** -53
+from pcnav.core.replay import ReplayStats
 
 
 class ExperienceBuffer:
@@ -99,7 +97,7 @@ def _experience_kernel(s_idx, s_p, s_len, actions, rewards, terminal, t_idx, t_p
     ptr = np.zeros(2, dtype=np.int64)
     pi = np.empty(8)
     for _ in range(budget):
-        k = min(int(_next_uniform(state) * n), n - 1)
+        k = min(int(next_uniform(state) * n), n - 1)
         ptr[1] = s_len[k]
         v_s = state_value(V, ptr, s_idx[k], s_p[k], 0)
         v_next = 0.0
@@ -121,7 +119,7 @@ def _reference_loop(arrays, ac: ActorCritic, budget: int, bound: float,
     s = [int(x) for x in state]
     n = len(actions)
     for _ in range(budget):
-        k = min(int((xoshiro_next(s) >> 11) * _TWO_M53 * n), n - 1)
+        k = min(int(uniform_reference(s) * n), n - 1)
         v_s = state_value_reference(V, [0, s_len[k]], s_idx[k], s_p[k], 0)
         v_next = 0.0
         if not terminal[k]:
@@ -143,8 +141,6 @@ def experience_replay(buffer: ExperienceBuffer, actor_critic: ActorCritic, budge
     gives no event.
     """
     start = time.perf_counter()
-    if budget < 0:
-        raise ValueError(f"replay budget must be >= 0, not {budget}")
     stats = ReplayStats()
     state = seed_state(seed)
     if budget > 0 and len(buffer):

@@ -36,11 +36,16 @@ import numpy as np
 import scipy.sparse
 from scipy.spatial import cKDTree
 
+from pcnav.config import RobotConfig
 from pcnav.core.place_cells import PlaceCells
 from pcnav.geometry import crosses_any_wall, segment_distances
 
 RULES = ("paper", "johnson-redish")
 """Path-matrix learning rules: the paper's Eq. 10 and Johnson & Redish's original."""
+
+STEP_SLACK = 1.5
+"""The longest step between two updates of a trial's path matrix, in robot steps (a
+dynamic move may overshoot its step)."""
 
 
 class PathMatrix:
@@ -52,7 +57,8 @@ class PathMatrix:
     O_ij also blocks segments closer than this to one of ``obstacles`` (K', 4).
     """
 
-    def __init__(self, cells: PlaceCells, walls: np.ndarray, max_step: float = 0.08,
+    def __init__(self, cells: PlaceCells, walls: np.ndarray,
+                 max_step: float = RobotConfig.step,
                  rule: str = "paper", inhibitor: bool = True, clearance: float = 0.0,
                  obstacles: np.ndarray | None = None):
         if rule not in RULES:

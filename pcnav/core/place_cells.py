@@ -14,6 +14,7 @@ largest radius, so that a lookup reads 3 x 3 bins instead of every cell.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 from typing import NamedTuple
@@ -140,6 +141,20 @@ class PlaceCells:
         if base_dir is not None and not path.is_absolute():
             path = Path(base_dir) / path
         return cls.from_csv(path, cfg.alpha)
+
+    @classmethod
+    def for_world(cls, cfg: PlaceCellConfig, world) -> PlaceCells:
+        """The layout a world runs with: the config's, except that a world naming its own
+        layout (``world.place_cells``, a CSV path) uses that one when the config asks for
+        the uniform grid. A CSV path of the config is relative to the world's file.
+
+        world: anything with ``arena``, ``place_cells`` and ``source``, as
+        :class:`pcnav.sim.world.World`.
+        """
+        if cfg.layout == "uniform" and world.place_cells:
+            cfg = dataclasses.replace(cfg, layout=world.place_cells)
+        base_dir = Path(world.source).parent if world.source else None
+        return cls.from_config(cfg, world.arena, base_dir=base_dir)
 
     # -------------------------------------------------------------- activations
     def _build_grid(self) -> None:

@@ -28,14 +28,8 @@ import numba
 import numpy as np
 
 from pcnav.core.actor_critic import ActorCritic
-from pcnav.core.replay import (
-    ReplayStats,
-    ReplayTables,
-    learn,
-    learn_reference,
-    state_value,
-    state_value_reference,
-)
+from pcnav.core.kernels import learn, learn_reference, state_value, state_value_reference
+from pcnav.core.replay import ReplayStats, ReplayTables
 
 
 class SweepModel:
@@ -247,8 +241,6 @@ def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget
     reference=True runs the plain-Python loop (slow; for tests).
     """
     start = time.perf_counter()
-    if budget < 0:
-        raise ValueError(f"replay budget must be >= 0, not {budget}")
     model = SweepModel(tables)
     lc = actor_critic.cfg
     if reference:

@@ -20,15 +20,14 @@ Choices written down here:
 - The states' activations are the normalised activations at the cell centres.
 - With the 'policy-gradient' actor rule, pi(s) is the softmax of the preferences
   at p_i over all 8 actions (replay has no sensors, hence no mask, and no momentum).
-- Randomness: xoshiro256** seeded through splitmix64 from the explicit ``seed``;
-  uniforms are (x >> 11) * 2^-53. Nothing reads numpy's or numba's global state,
-  and the numba kernel and the plain-Python reference produce the same events and
-  bit-identical V and Q.
+- Randomness: the xoshiro256** stream of :mod:`pcnav.core.kernels`, seeded from the
+  explicit ``seed``. Nothing reads numpy's or numba's global state, and the numba
+  kernel and the plain-Python reference produce the same events and bit-identical V
+  and Q.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -38,6 +37,14 @@ import numpy as np
 
 from pcnav.config import ReplayConfig
 from pcnav.core.actor_critic import N_ACTIONS, ActorCritic
+from pcnav.core.kernels import (
+    learn,
+    learn_reference,
+    next_uniform,
+    seed_state,
+    state_value_reference,
+    uniform_reference,
+)
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 
@@ -45,8 +52,6 @@ END_RULES = ("goal", "loop", "dead_end", "length", "budget")
 """How a sequence can end, in the order of ReplayStats.ends."""
 _GOAL, _LOOP, _DEAD_END, _LENGTH, _BUDGET = range(len(END_RULES))
 
-_MASK64 = (1 << 64) - 1
-_TWO_M53 = 2.0 ** -53
 
 
 @dataclass
@@ -174,90 +179,7 @@ def _alias_table(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return keep, alias  # slots left in either list keep themselves (rounding leftovers)
 
 
-def seed_state(seed: int) -> np.ndarray:
-    """(4,) uint64 xoshiro256** state from an integer seed >= 0, through splitmix64."""
-    if seed < 0:
-        raise ValueError(f"replay seed must be >= 0, not {seed}")
-    x = seed & _MASK64
-    state = []
-    for _ in range(4):
-        x = (x + 0x9E3779B97F4A7C15) & _MASK64
-        z = x
-        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
-        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
-        state.append(z ^ (z >> 31))
-    return np.array(state, dtype=np.uint64)
-
-
 # ---------------------------------------------------------------- numba kernel
-@numba.njit(inline="always")
-def _rotl(x, k):
-    return (x << k) | (x >> (np.uint64(64) - k))
-
-
-@numba.njit(inline="always")
-def _next_uniform(s):
-    """xoshiro256**: advance the (4,) uint64 state s; return a uniform in [0, 1)."""
-    result = _rotl(s[1] * np.uint64(5), np.uint64(7)) * np.uint64(9)
-    t = s[1] << np.uint64(17)
-    s[2] ^= s[0]
-    s[3] ^= s[1]
-    s[1] ^= s[2]
-    s[0] ^= s[3]
-    s[2] ^= t
-    s[3] = _rotl(s[3], np.uint64(45))
-    return np.float64(result >> np.uint64(11)) * _TWO_M53
-
-
-@numba.njit(inline="always")
-def state_value(V, ptr, idx, p, row):
-    """V(s) = sum_k P_k V_k for the state in row ``row`` of a CSR activation table."""
-    v = 0.0
-    for n in range(ptr[row], ptr[row + 1]):
-        v += p[n] * V[idx[n]]
-    return v
-
-
-@numba.njit(inline="always")
-def learn(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient, bound, pi):
-    """The online TD(0) update (ActorCritic.update) for the state idx[s0:s1], p[s0:s1]
-    after action a with TD error delta; then, if bound > 0, the actor weights it changed
-    are clipped to [-bound, bound]. pi (8,) is scratch space."""
-    if policy_gradient:
-        for b in range(8):
-            q = 0.0
-            for n in range(s0, s1):
-                q += p[n] * Q[idx[n], b]
-            pi[b] = q
-        q_max = pi[0]
-        for b in range(1, 8):
-            q_max = max(q_max, pi[b])
-        total = 0.0
-        for b in range(8):
-            pi[b] = np.exp(pi[b] - q_max)
-            total += pi[b]
-        for b in range(8):
-            pi[b] = -(pi[b] / total)
-        pi[a] += 1.0
-        g = alpha_q * delta
-        for n in range(s0, s1):
-            for b in range(8):
-                Q[idx[n], b] += g * p[n] * pi[b]
-                if bound > 0.0:
-                    Q[idx[n], b] = min(max(Q[idx[n], b], -bound), bound)
-    elif bound > 0.0:
-        g = alpha_q * delta
-        for n in range(s0, s1):
-            Q[idx[n], a] = min(max(Q[idx[n], a] + g * p[n], -bound), bound)
-    else:
-        g = alpha_q * delta
-        for n in range(s0, s1):
-            Q[idx[n], a] += g * p[n]
-    g = alpha_v * delta
-    for n in range(s0, s1):
-        V[idx[n]] += g * p[n]
-
-
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
                    startable, next_ptr, next_idx, next_p, next_row, to_centres, V, Q, gamma,
@@ -269,7 +191,7 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
     events = 0
     sequences = 0
     while events < budget:
-        k = int(_next_uniform(state) * n_start)
+        k = int(next_uniform(state) * n_start)
         i = startable[min(k, n_start - 1)]
         in_sequence[i] = sequences
         length = 0
@@ -279,7 +201,7 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
             if lo == hi:
                 ends[_DEAD_END] += 1
                 break
-            x = _next_uniform(state) * (hi - lo)
+            x = next_uniform(state) * (hi - lo)
             slot = min(int(x), hi - lo - 1)
             m = lo + slot
             if x - slot >= keep[m]:
@@ -365,8 +287,6 @@ def transition_step(cfg: ReplayConfig, step: float | None) -> float | None:
 def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
          events_fn) -> ReplayStats:
     start = time.perf_counter()
-    if budget < 0:
-        raise ValueError(f"replay budget must be >= 0, not {budget}")
     stats = ReplayStats()
     state = seed_state(seed)
     if budget > 0:
@@ -394,64 +314,6 @@ def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bo
 
 
 # ------------------------------------------------------ plain-Python reference
-def xoshiro_next(s: list[int]) -> int:
-    """xoshiro256** on a list of 4 Python ints, advanced in place: the next 64-bit output."""
-    x = (s[1] * 5) & _MASK64
-    result = ((((x << 7) | (x >> 57)) & _MASK64) * 9) & _MASK64
-    t = (s[1] << 17) & _MASK64
-    s[2] ^= s[0]
-    s[3] ^= s[1]
-    s[1] ^= s[2]
-    s[0] ^= s[3]
-    s[2] ^= t
-    s[3] = ((s[3] << 45) | (s[3] >> 19)) & _MASK64
-    return result
-
-
-def state_value_reference(V, ptr, idx, p, row) -> float:
-    """:func:`state_value` on Python lists."""
-    v = 0.0
-    for n in range(ptr[row], ptr[row + 1]):
-        v += p[n] * V[idx[n]]
-    return v
-
-
-def learn_reference(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient,
-                    bound) -> None:
-    """:func:`learn` on Python lists (V: list, Q: list of 8-lists), one statement for one."""
-    if policy_gradient:
-        pi = [0.0] * 8
-        for b in range(8):
-            q = 0.0
-            for n in range(s0, s1):
-                q += p[n] * Q[idx[n]][b]
-            pi[b] = q
-        q_max = max(pi)
-        total = 0.0
-        for b in range(8):
-            pi[b] = math.exp(pi[b] - q_max)
-            total += pi[b]
-        for b in range(8):
-            pi[b] = -(pi[b] / total)
-        pi[a] += 1.0
-        g = alpha_q * delta
-        for n in range(s0, s1):
-            row = Q[idx[n]]
-            for b in range(8):
-                row[b] += g * p[n] * pi[b]
-                if bound > 0.0:
-                    row[b] = min(max(row[b], -bound), bound)
-    else:
-        g = alpha_q * delta
-        for n in range(s0, s1):
-            Q[idx[n]][a] += g * p[n]
-            if bound > 0.0:
-                Q[idx[n]][a] = min(max(Q[idx[n]][a], -bound), bound)
-    g = alpha_v * delta
-    for n in range(s0, s1):
-        V[idx[n]] += g * p[n]
-
-
 def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
                       ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
@@ -463,14 +325,11 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
     policy_gradient = lc.actor_rule == "policy-gradient"
     s = [int(x) for x in state]
 
-    def uniform() -> float:
-        return (xoshiro_next(s) >> 11) * _TWO_M53
-
     n_start = len(startable)
     in_sequence = [-1] * len(V)
     events = sequences = 0
     while events < budget:
-        i = startable[min(int(uniform() * n_start), n_start - 1)]
+        i = startable[min(int(uniform_reference(s) * n_start), n_start - 1)]
         in_sequence[i] = sequences
         length = 0
         while True:
@@ -478,7 +337,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
             if lo == hi:
                 ends[_DEAD_END] += 1
                 break
-            x = uniform() * (hi - lo)
+            x = uniform_reference(s) * (hi - lo)
             slot = min(int(x), hi - lo - 1)
             m = lo + slot
             if x - slot >= keep[m]:

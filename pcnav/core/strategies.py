@@ -1,4 +1,4 @@
-"""Replay strategies (config ``[replay] strategy``): one entry point for the runner.
+"""Replay strategies (config ``[replay] strategy``): one entry point for a trial.
 
 Every strategy spends the same budget: B counts replay events, each one state-action
 pair and one TD(0) learning update with the online rule.
@@ -14,7 +14,7 @@ pair and one TD(0) learning update with the online rule.
 - ``prioritized``: prioritised sweeping over the path matrix's pairs
   (:mod:`pcnav.core.prioritized`).
 
-Remedies for robots stuck after replay (see pcnav.analysis): ``[replay] transition =
+Remedies for robots stuck after replay (see pcnav.studies.stuck): ``[replay] transition =
 'one-step'`` makes every path-matrix-based strategy learn from transitions one robot
 step long (s' one step from p_i along the action); ``[replay] actor_bound = b > 0``
 clips every actor weight a replay event changes to [-b, b].
@@ -29,7 +29,7 @@ import numpy as np
 from pcnav.config import Config, ReplayConfig, ReplayStrategy
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
-from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import ReplayStats, replay, replay_tables, transition_step
@@ -52,9 +52,9 @@ def new_path_matrix(cells: PlaceCells, world, cfg: Config) -> PathMatrix:
 
     world: anything with ``segments()`` (every wall, boundary included), ``walls``
     (the interior ones) and ``wall_thickness`` (m), as :class:`pcnav.sim.world.World`.
-    Steps between updates are at most 1.5 robot steps (a dynamic move may overshoot).
+    Steps between updates are at most ``STEP_SLACK`` robot steps.
     """
-    max_step = cfg.robot.step * 1.5
+    max_step = cfg.robot.step * STEP_SLACK
     if cfg.replay.strategy == "johnson-redish":
         return PathMatrix(cells, world.segments(), max_step, rule="johnson-redish",
                           inhibitor=False)
@@ -76,10 +76,10 @@ def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: Experienc
     goal: (2,) metres; seed: the phase's explicit seed (>= 0); step: the robot's step
     (m), for one-step transitions. 'experience' needs the trial's buffer.
     """
+    if budget < 0:
+        raise ValueError(f"replay budget must be >= 0, not {budget}")
     strategy = cfg.strategy
     if strategy == "none":
-        if budget < 0:
-            raise ValueError(f"replay budget must be >= 0, not {budget}")
         return ReplayStats()
     if strategy == "experience":
         if experience is None:

@@ -111,11 +111,7 @@ class MazeNavEnv(gym.Env):
 
     def _place_cells(self, world: World) -> PlaceCells:
         """The config's layout; a world that names its own layout uses that (as pcnav run)."""
-        layout = self.cfg.place_cells
-        if layout.layout == "uniform" and world.place_cells:
-            layout = self.cfg.replace("place_cells", layout=world.place_cells).place_cells
-        base = Path(world.source).parent if world.source else None
-        return PlaceCells.from_config(layout, world.arena, base_dir=base)
+        return PlaceCells.for_world(self.cfg.place_cells, world)
 
     def _switch_world(self, path: str | Path) -> None:
         key = str(path)
@@ -178,12 +174,10 @@ class MazeNavEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from pcnav.animation import POINT_ROBOT_DRAWN_RADIUS, TopView
+        from pcnav.report.animation import TopView, robot_drawn_radius
 
         if self._view is None:
-            robot = self.cfg.robot
-            radius = robot.body_radius if robot.shape == "body" else POINT_ROBOT_DRAWN_RADIUS
-            self._view = TopView(self.world, radius)
+            self._view = TopView(self.world, robot_drawn_radius(self.cfg.robot))
             self._view.freeze_layout()
         self._view.show(np.array(self._trail), self._sim.true_pose()[2],
                         title=f"{self.world.name}: start {self._start}, action {self._actions}")

@@ -17,6 +17,7 @@ import weakref
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from pcnav.config import RobotConfig
 from pcnav.errors import WorldError
 from pcnav.geometry import HEADINGS, Footprint, action_mask, crosses_any_wall, free_distances
 
@@ -49,7 +50,7 @@ class Lattice:
     simulator's ray casts apply.
     """
 
-    def __init__(self, world, footprint: Footprint, step: float = 0.08):
+    def __init__(self, world, footprint: Footprint, step: float = RobotConfig.step):
         self.world = world
         self.footprint = footprint
         self.step = float(step)
@@ -118,7 +119,7 @@ def _astar(world, start_xy, footprint: Footprint, step: float,
     raise WorldError(f"{where} (every lattice path is blocked)")
 
 
-def optimal_path(world, start_xy, footprint: Footprint, step: float = 0.08, *,
+def optimal_path(world, start_xy, footprint: Footprint, step: float = RobotConfig.step, *,
                  max_nodes: int = MAX_NODES) -> np.ndarray:
     """(M+1, 2) positions of one shortest action sequence from start_xy to the goal region (m).
 
@@ -127,7 +128,7 @@ def optimal_path(world, start_xy, footprint: Footprint, step: float = 0.08, *,
     return np.array(_astar(world, start_xy, footprint, step, max_nodes))
 
 
-def min_actions(world, start_xy, footprint: Footprint, step: float = 0.08, *,
+def min_actions(world, start_xy, footprint: Footprint, step: float = RobotConfig.step, *,
                 max_nodes: int = MAX_NODES) -> int:
     """M: the fewest actions from start_xy into the goal region under the simulator's mask."""
     return len(optimal_path(world, start_xy, footprint, step, max_nodes=max_nodes)) - 1

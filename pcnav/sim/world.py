@@ -17,6 +17,7 @@ from pcnav.config import RobotConfig, WorldConfig
 from pcnav.errors import WorldError
 from pcnav.files import atomic_path
 from pcnav.geometry import Footprint, wall_distances, wall_edges
+from pcnav.sim.planner import min_actions
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,15 +164,13 @@ def _from_xml(path: Path, cfg: WorldConfig) -> World:
                  wall_thickness=cfg.wall_thickness, source=str(path))
 
 
-def validate(world: World, footprint: Footprint, step: float = 0.08) -> None:
+def validate(world: World, footprint: Footprint, step: float = RobotConfig.step) -> None:
     """Raise WorldError (without the file prefix) unless the world can be used.
 
     Checks: arena, radius and thickness sane; every wall of non-zero length inside the
     arena; at least one start; every start and the goal inside the arena and at least the
     robot's clearance from every wall box; every start can reach the goal region (A*).
     """
-    from pcnav.sim.planner import min_actions  # the planner itself uses World
-
     x0, x1, y0, y1 = world.arena
     if not (x0 < x1 and y0 < y1):
         raise WorldError(f"arena {list(world.arena)} is empty (need xmin < xmax, ymin < ymax)")
@@ -210,7 +209,7 @@ def _inside(world: World, p: np.ndarray, tol: float) -> bool:
 
 
 def load_world(path: str | Path, *, defaults: WorldConfig | None = None,
-               footprint: Footprint | None = None, step: float = 0.08) -> World:
+               footprint: Footprint | None = None, step: float = RobotConfig.step) -> World:
     """Read a world file, pcnav TOML (``*.toml``) or the authors' XML (``*.xml``), and
     validate it for ``footprint`` (None: pcnav's body robot).
 

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import time
 import zlib
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import asdict
 
 import numpy as np
 
@@ -24,56 +23,11 @@ from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import ReplayStats
 from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
+from pcnav.experiment.records import EpisodeRecord, TrialResult
 from pcnav.geometry import Footprint
-from pcnav.sim.planner import min_actions
+from pcnav.sim.planner import optimal_path
 from pcnav.sim.simulator import Simulator
 from pcnav.sim.world import World, load_world
-
-
-@dataclass
-class EpisodeRecord:
-    """One online episode. Trajectories are (actions + 1, 2) arrays in metres."""
-
-    world: str
-    budget: int
-    trial: int
-    episode: int
-    start: int
-    actions: int
-    optimal_actions: int
-    extra_step_ratio: float
-    reached_goal: bool
-    capped: bool
-    contacts: int
-    seconds: float
-    true_xy: np.ndarray = field(repr=False)
-    odometry_xy: np.ndarray = field(repr=False)
-
-    def row(self) -> dict:
-        """The scalar columns, for tables and CSV."""
-        return {k: v for k, v in asdict(self).items() if k not in ("true_xy", "odometry_xy")}
-
-
-@dataclass
-class TrialResult:
-    """A whole trial: its episodes, its replay phases and a snapshot after episode 1.
-
-    The snapshot (taken after episode 1 and the replay phase that follows it) holds
-    the value map ``value`` (N,), the greedy action per cell ``greedy`` (N,), and the
-    path matrix's strongest outgoing connection per cell ``strongest`` (N,) (-1: none)
-    with its strength ``strength`` (N,). Beside it, the learner as each episode began:
-    ``value_per_episode`` and ``greedy_per_episode`` (episodes, N), for animations.
-    """
-
-    world: str
-    budget: int
-    trial: int
-    seed: int
-    episodes: list[EpisodeRecord]
-    replays: list[dict]
-    online_seconds: float
-    replay_seconds: float
-    snapshot: dict[str, np.ndarray] = field(repr=False)
 
 
 def trial_seed(experiment_seed: int, world_name: str, budget: int,
@@ -107,7 +61,7 @@ class Session:
         self.footprint = Footprint.of(cfg.robot)
         self._worlds: dict[str, World] = {}
         self._cells: dict[str, PlaceCells] = {}
-        self._optimal: dict[str, list[int]] = {}
+        self._optimal: dict[str, list[np.ndarray]] = {}
         self._simulators: dict[str, Simulator] = {}
 
     def world(self, path: str) -> World:
@@ -118,21 +72,21 @@ class Session:
 
     def cells(self, path: str) -> PlaceCells:
         if path not in self._cells:
-            world = self.world(path)
-            layout = self.cfg.place_cells
-            if layout.layout == "uniform" and world.place_cells:
-                layout = self.cfg.replace("place_cells", layout=world.place_cells).place_cells
-            self._cells[path] = PlaceCells.from_config(layout, world.arena,
-                                                       base_dir=Path(path).parent)
+            self._cells[path] = PlaceCells.for_world(self.cfg.place_cells, self.world(path))
         return self._cells[path]
 
-    def optimal_actions(self, path: str) -> list[int]:
-        """Minimum actions M from each start (the planner, same rule as the mask)."""
+    def optimal_paths(self, path: str) -> list[np.ndarray]:
+        """One shortest action sequence from each start, (M + 1, 2) positions (m): the
+        planner, same rule as the mask."""
         if path not in self._optimal:
             world = self.world(path)
-            self._optimal[path] = [min_actions(world, xy, self.footprint, self.cfg.robot.step)
+            self._optimal[path] = [optimal_path(world, xy, self.footprint, self.cfg.robot.step)
                                    for xy in world.starts]
         return self._optimal[path]
+
+    def optimal_actions(self, path: str) -> list[int]:
+        """Minimum actions M from each start."""
+        return [len(p) - 1 for p in self.optimal_paths(path)]
 
     def simulator(self, path: str) -> Simulator:
         if path not in self._simulators:

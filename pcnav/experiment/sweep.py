@@ -5,8 +5,8 @@ the rest to workers (a process pool of ``workers`` processes, each with its own
 ``Session`` and so its own PyBullet clients; or a Dask cluster) and stores each
 ``TrialResult`` as it comes back: the parent is the single writer, and every trial is
 one transaction. A trial's result depends only on the config and the trial's
-identity (``runner.trial_seed``), never on the worker that ran it or the order of
-completion, so any split of the work gives the same results.
+identity (:func:`pcnav.experiment.trial.trial_seed`), never on the worker that ran it
+or the order of completion, so any split of the work gives the same results.
 """
 
 from __future__ import annotations
@@ -26,9 +26,10 @@ from tqdm import tqdm
 
 from pcnav.config import Config, from_dict
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.report import summary_line, write_table1
-from pcnav.results import ResultStore, write_episodes_csv
-from pcnav.runner import Session, TrialResult
+from pcnav.experiment.records import write_episodes_csv
+from pcnav.experiment.store import ResultStore
+from pcnav.experiment.trial import Session, TrialResult
+from pcnav.report.tables import summary_line, write_table1
 
 START_METHOD = "spawn"
 """Worker processes start fresh: forking a parent that holds PyBullet clients or numba
@@ -243,7 +244,7 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             table_md, table_csv = write_table1(rows, out_dir, names)
             pngs = []
             if figures:
-                from pcnav.figures import write_figures  # matplotlib only when asked for
+                from pcnav.report.figures import write_figures  # matplotlib only when asked for
                 pngs = write_figures(store, session, specs, out_dir / "figures")
     finally:
         backend.close()

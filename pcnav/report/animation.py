@@ -1,12 +1,13 @@
 """Top-view frames and GIF animations of a trial's episodes (``pcnav animate``).
 
-:class:`TopView` draws a world once (:func:`pcnav.plots.plot_world`) and then moves a
+:class:`TopView` draws a world once (:func:`pcnav.report.plots.plot_world`) and then moves a
 few artists per frame: the robot (a disc with a heading tick), its trail, and a faint
 greedy action field in the background (one arrow per place cell, along the heading of
 its greedy action). The Gymnasium environment renders through it too.
 
-:func:`animate_trial` turns a stored trial (``pcnav.results.ResultStore``) into a GIF,
-one frame per action, long episodes subsampled to ``frames_per_episode`` frames.
+:func:`animate_trial` turns a trial (:class:`TrialAnimation`, for instance of a stored
+trial) into a GIF, one frame per action, long episodes subsampled to
+``frames_per_episode`` frames.
 
 Each episode shows the greedy field the learner had as the episode began (the
 trial's ``greedy_per_episode`` snapshot): none in episode 1, whose weights start at
@@ -23,16 +24,20 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 from matplotlib.patches import Circle
 
+from pcnav.config import RobotConfig
 from pcnav.errors import PcnavError
 from pcnav.files import atomic_path
-from pcnav.plots import PATH_COLORS, plot_world
-from pcnav.report import format_budget
-
-HEADINGS = np.arange(8) * np.pi / 4
-"""theta_j of the 8 allocentric actions (rad)."""
+from pcnav.geometry import HEADINGS
+from pcnav.report.plots import PATH_COLORS, plot_world
+from pcnav.report.tables import format_budget
 
 POINT_ROBOT_DRAWN_RADIUS = 0.04
 """The point robot has no body; it is drawn as a disc of this radius (m)."""
+
+
+def robot_drawn_radius(robot: RobotConfig) -> float:
+    """Radius (m) of the disc that draws the robot: its body's, or the point robot's."""
+    return robot.body_radius if robot.shape == "body" else POINT_ROBOT_DRAWN_RADIUS
 
 
 class AnimationError(PcnavError):
@@ -135,65 +140,20 @@ def headings_along(xy: np.ndarray) -> np.ndarray:
 
 @dataclass
 class TrialAnimation:
-    """What :func:`load_trial_animation` reads from a results folder."""
+    """What :func:`animate_trial` draws: a world, its place-cell centres (N, 2), the
+    robot's disc radius (m) and one ``TrialResult``."""
 
     world: object
     cells: np.ndarray
     robot_radius: float
-    trial: object  # pcnav.runner.TrialResult
+    trial: object
 
-
-def _choose(label: str, flag: str, wanted, available: list) -> object:
-    if wanted is None:
-        if len(available) != 1:
-            raise AnimationError(f"the results hold {len(available)} {label}s "
-                                 f"({', '.join(map(str, available))}): choose one with {flag}")
-        return available[0]
-    if wanted not in available:
-        raise AnimationError(f"{flag} {wanted}: no such {label} in the results "
-                             f"(stored: {', '.join(map(str, available))})")
-    return wanted
-
-
-def load_trial_animation(folder: str | Path, trial: int, world: str | None = None,
-                         budget: int | None = None) -> TrialAnimation:
-    """Read one trial, its world and its place cells from a results folder.
-
-    ``world``/``budget`` may be omitted when the folder holds only one. Raises
-    AnimationError (one line) for a missing folder or store, or an unknown
-    world, budget or trial; the world file the trial ran on must still exist.
-    """
-    from pcnav.config import from_dict
-    from pcnav.results import ResultStore
-    from pcnav.runner import Session
-
-    folder = Path(folder)
-    store_path = folder / "results.sqlite"
-    if not folder.is_dir():
-        raise AnimationError(f"{folder}: no such results folder")
-    if not store_path.is_file():
-        raise AnimationError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
-    with ResultStore(store_path) as store:
-        keys = store.stored_keys()
-        if not keys:
-            raise AnimationError(f"{store_path}: holds no trials yet")
-        name = _choose("world", "--world", world, sorted({w for w, _, _ in keys}))
-        rb = _choose("budget", "--budget", budget, sorted({b for w, b, _ in keys if w == name}))
-        trials = sorted(t for w, b, t in keys if (w, b) == (name, rb))
-        if trial not in trials:
-            raise AnimationError(f"--trial {trial}: no such trial of {name} RB={format_budget(rb)} "
-                                 f"(stored: {trials[0]}-{trials[-1]})")
-        result = store.load_trial(name, rb, trial)
-        cfg = from_dict(store.trial_config(name, rb, trial), f"{store_path} trial config")
-    session = Session(cfg)
-    for path in cfg.protocol.worlds:
-        if Path(path).is_file() and session.world(path).name == name:
-            robot = cfg.robot
-            radius = robot.body_radius if robot.shape == "body" else POINT_ROBOT_DRAWN_RADIUS
-            return TrialAnimation(world=session.world(path), cells=session.cells(path).centres,
-                                  robot_radius=radius, trial=result)
-    raise AnimationError(f"world {name}: none of the trial's world files is there any more "
-                         f"({', '.join(cfg.protocol.worlds)})")
+    @classmethod
+    def of(cls, stored) -> TrialAnimation:
+        """The animation of a trial read back from a results folder
+        (a ``pcnav.experiment.store.StoredTrial``)."""
+        return cls(world=stored.world, cells=stored.cells.centres,
+                   robot_radius=robot_drawn_radius(stored.config.robot), trial=stored.result)
 
 
 def _field_for(episode: int, snapshot: dict) -> tuple[np.ndarray | None, np.ndarray, str]:

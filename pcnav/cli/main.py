@@ -1,4 +1,4 @@
-"""The pcnav command line: run, world, animate, config, stuck, budget-curve, noise-sweep.
+"""The pcnav command line: one sub-command per module of pcnav.cli (see COMMANDS).
 
 Bad input (a ``PcnavError``) prints one line, ``pcnav: error: ...``, and exits 2.
 """
@@ -12,13 +12,14 @@ import sys
 from pcnav.errors import PcnavError
 
 COMMANDS = (
-    "pcnav.commands.run",
-    "pcnav.commands.world",
-    "pcnav.commands.animate",
-    "pcnav.commands.config",
-    "pcnav.commands.stuck",
-    "pcnav.commands.budget_curve",
-    "pcnav.commands.noise_sweep",
+    "pcnav.cli.run",
+    "pcnav.cli.world",
+    "pcnav.cli.animate",
+    "pcnav.cli.config",
+    "pcnav.cli.stuck",
+    "pcnav.cli.budget_curve",
+    "pcnav.cli.noise_sweep",
+    "pcnav.cli.compare",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 

@@ -4,14 +4,14 @@ robot got stuck.
 Reruns the stored trial (its own config, same seeds) up to the start of the capped
 episode E, checks the rerun against the stored episodes, and draws the episode's
 trajectory, the positions it oscillated between and the greedy actions of the place
-cells around them (pcnav.analysis). An episode that reached the goal is refused.
+cells around them (pcnav.studies.stuck). An episode that reached the goal is refused.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from pcnav.commands.run import parse_budget
+from pcnav.cli.options import integer, parse_budget
 from pcnav.errors import PcnavError
 
 
@@ -28,26 +28,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=stuck)
 
 
-def _integer(flag: str, text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise PcnavError(f"{flag} {text!r}: not an integer") from None
-
-
 def stuck(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from pcnav.analysis import load_stuck_case, oscillation, stuck_figure
-    from pcnav.plots import save_figure
+    from pcnav.report.plots import save_figure
+    from pcnav.studies.stuck import load_stuck_case, oscillation, stuck_figure
 
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise PcnavError(f"--out {out}: must be a .png file")
     if not out.resolve().parent.is_dir():
         raise PcnavError(f"--out {out}: no such folder {out.resolve().parent}")
-    case = load_stuck_case(args.folder, args.world, int(parse_budget(args.budget)),
-                           _integer("--trial", args.trial), _integer("--episode", args.episode))
+    case = load_stuck_case(args.folder, args.world, parse_budget(args.budget),
+                           integer("--trial", args.trial), integer("--episode", args.episode))
     fig, _ = stuck_figure(case)
     save_figure(fig, out)
     points, counts = oscillation(case.start.record["true_xy"])

@@ -2,7 +2,7 @@
 
 Reads ``DIR/results.sqlite`` (written by ``pcnav run``): the robot, its trail, the
 walls, the goal and, faint in the background, the greedy action field (see
-:mod:`pcnav.animation` for which snapshot each episode shows). ``--world`` and
+:mod:`pcnav.report.animation` for which snapshot each episode shows). ``--world`` and
 ``--budget`` choose among several stored worlds/budgets (needed only when there
 are several). One frame per action; an episode longer than ``--frames-per-episode``
 frames is subsampled evenly (first and last positions kept).
@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.commands.run import parse_budget
-from pcnav.errors import PcnavError
+from pcnav.cli.options import integer, number, parse_budget
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -32,22 +31,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=animate)
 
 
-def _number(flag: str, text: str, kind: type) -> int | float:
-    try:
-        return kind(text)
-    except ValueError:
-        raise PcnavError(f"{flag} {text!r}: not {'an integer' if kind is int else 'a number'}") \
-            from None
-
-
 def animate(args: argparse.Namespace) -> int:
-    from pcnav.animation import animate_trial, load_trial_animation
+    from pcnav.experiment.store import open_stored_trial
+    from pcnav.report.animation import TrialAnimation, animate_trial
 
-    trial = _number("--trial", args.trial, int)
-    fps = _number("--fps", args.fps, float)
-    cap = _number("--frames-per-episode", args.frames_per_episode, int)
-    budget = None if args.budget is None else int(parse_budget(args.budget))
-    data = load_trial_animation(args.folder, trial, world=args.world, budget=budget)
-    frames = animate_trial(data, args.out, fps=fps, frames_per_episode=cap)
+    trial = integer("--trial", args.trial)
+    fps = number("--fps", args.fps)
+    cap = integer("--frames-per-episode", args.frames_per_episode)
+    budget = None if args.budget is None else parse_budget(args.budget)
+    stored = open_stored_trial(args.folder, trial, world=args.world, budget=budget)
+    frames = animate_trial(TrialAnimation.of(stored), args.out, fps=fps,
+                           frames_per_episode=cap)
     print(f"animation: {args.out} ({frames} frames, {frames / fps:.1f} s)")
     return 0

@@ -15,7 +15,7 @@ stored in those folders:
 - ``budget_curve.png``: one panel per world, median against budget (log axis; budget
   0 drawn at the left edge), one line per strategy with its interquartile band.
 
-The command line is ``pcnav budget-curve`` (pcnav.commands.budget_curve).
+The command line is ``pcnav budget-curve`` (pcnav.cli.budget_curve).
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ import numpy as np
 from pcnav.config import Config
 from pcnav.core.strategies import STRATEGIES
 from pcnav.errors import PcnavError
-from pcnav.experiment import run_variants
-from pcnav.report import format_budget, write_rows
-from pcnav.results import ResultStore
+from pcnav.experiment.store import ResultStore
+from pcnav.experiment.sweep import run_variants
+from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
 
 NEAR_OPTIMAL = 0.5
 """The reading's threshold: median extra step ratio at or below this is near-optimal."""
@@ -66,14 +66,11 @@ def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
             episodes = [r for r in store.episode_rows() if r["episode"] >= 2]
         finally:
             store.close()
-        groups: dict[tuple[str, int], list[dict]] = {}
-        for r in episodes:
-            groups.setdefault((r["world"], int(r["budget"])), []).append(r)
+        groups = group_rows(episodes, lambda r: (r["world"], int(r["budget"])))
         for (world, budget), group in groups.items():
-            ratios = np.array([r["extra_step_ratio"] for r in group])
-            q1, median, q3 = np.percentile(ratios, [25, 50, 75])
+            q1, median, q3 = quartiles(r["extra_step_ratio"] for r in group)
             rows.append({"world": world, "strategy": strategy, "budget": budget,
-                         "median": float(median), "q1": float(q1), "q3": float(q3),
+                         "median": median, "q1": q1, "q3": q3,
                          "episodes": len(group), "capped": sum(bool(r["capped"]) for r in group)})
     return sorted(rows, key=lambda r: (r["world"], strategies.index(r["strategy"]), r["budget"]))
 
@@ -112,7 +109,7 @@ def curve_markdown(rows: list[dict]) -> str:
 
 def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     """Median extra step ratio against budget for one world, with interquartile bands."""
-    from pcnav.plots import new_axes
+    from pcnav.report.plots import new_axes
 
     fig, ax = new_axes(fig, ax, size=(6.0, 4.2))
     positive = sorted({r["budget"] for r in rows if r["budget"] > 0}) or [1000]
@@ -143,7 +140,7 @@ def write_budget_curve(out_dir: str | Path, strategies: list[str]) -> list[Path]
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from pcnav.plots import save_figure
+    from pcnav.report.plots import save_figure
 
     out_dir = Path(out_dir)
     rows = curve_rows(out_dir, strategies)

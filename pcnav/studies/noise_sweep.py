@@ -28,9 +28,9 @@ import numpy as np
 
 from pcnav.config import Config
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.experiment import run_variants
-from pcnav.report import format_budget, write_rows
-from pcnav.results import ResultStore
+from pcnav.experiment.store import ResultStore
+from pcnav.experiment.sweep import run_variants
+from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
 
 COLUMNS = ("level", "world", "budget", "episodes", "capped", "with_contacts",
            "ratio_median", "ratio_q1", "ratio_q3", "error_median", "error_q1", "error_q3",
@@ -78,23 +78,19 @@ def noise_rows(out_dir: str | Path, levels: list[float]) -> list[dict]:
         if not database.is_file():
             continue
         with ResultStore(database) as store:
-            groups: dict[tuple[str, int], list] = {}
-            for world, budget, trial in sorted(store.stored_keys()):
-                groups.setdefault((world, budget), []).append(
-                    store.load_trial(world, budget, trial).episodes)
-        for (world, budget), trials in groups.items():
-            later = [e for episodes in trials for e in episodes if e.episode >= 2]
-            ratios = np.array([e.extra_step_ratio for e in later])
-            errors = np.array([final_odometry_error(e.true_xy, e.odometry_xy) for e in later])
+            episodes = [e for world, budget, trial in sorted(store.stored_keys())
+                        for e in store.load_trial(world, budget, trial).episodes]
+        for (world, budget), group in group_rows(episodes, lambda e: (e.world, e.budget)).items():
+            later = [e for e in group if e.episode >= 2]
             first = [final_odometry_error(e.true_xy, e.odometry_xy)
-                     for episodes in trials for e in episodes if e.episode == 1]
-            r1, r2, r3 = np.percentile(ratios, [25, 50, 75])
-            e1, e2, e3 = np.percentile(errors, [25, 50, 75])
+                     for e in group if e.episode == 1]
+            r1, r2, r3 = quartiles(e.extra_step_ratio for e in later)
+            e1, e2, e3 = quartiles(final_odometry_error(e.true_xy, e.odometry_xy) for e in later)
             rows.append({"level": level, "world": world, "budget": budget,
                          "episodes": len(later), "capped": sum(e.capped for e in later),
                          "with_contacts": sum(e.contacts > 0 for e in later),
-                         "ratio_median": float(r2), "ratio_q1": float(r1), "ratio_q3": float(r3),
-                         "error_median": float(e2), "error_q1": float(e1), "error_q3": float(e3),
+                         "ratio_median": r2, "ratio_q1": r1, "ratio_q3": r3,
+                         "error_median": e2, "error_q1": e1, "error_q3": e3,
                          "episode1_error_median": float(np.median(first))})
     return sorted(rows, key=lambda r: (r["world"], r["budget"], r["level"]))
 
@@ -143,7 +139,7 @@ def plot_noise_sweep(rows: list[dict], fig=None, axes=None):
 
 def write_noise_sweep(out_dir: str | Path, levels: list[float]) -> list[Path]:
     """odometry_noise.csv, odometry_noise.md and odometry_noise.png in ``out_dir``."""
-    from pcnav.plots import save_figure
+    from pcnav.report.plots import save_figure
 
     out_dir = Path(out_dir)
     rows = noise_rows(out_dir, levels)

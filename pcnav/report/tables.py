@@ -8,8 +8,9 @@ stands for M000.
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -24,6 +25,9 @@ PAPER_TABLE1: dict[str, dict[int, tuple[float, float, float, float]]] = {
 
 PAPER_ALIASES = {"open": "M000"}
 """World names that stand for one of the paper's mazes."""
+
+Row = TypeVar("Row")
+Key = TypeVar("Key", bound=Hashable)
 
 TABLE_COLUMNS = ("world", "start", "budget", "trials", "median", "q1", "q3", "iqr",
                  "capped", "paper")
@@ -44,6 +48,20 @@ def _ordered(values: Iterable, order: Sequence | None) -> list:
     return first + sorted(values - set(first))
 
 
+def group_rows(rows: Iterable[Row], key: Callable[[Row], Key]) -> dict[Key, list[Row]]:
+    """Rows grouped by ``key(row)``, the groups in the order their first row comes."""
+    groups: dict[Key, list[Row]] = {}
+    for row in rows:
+        groups.setdefault(key(row), []).append(row)
+    return groups
+
+
+def quartiles(values: Iterable[float]) -> tuple[float, float, float]:
+    """(Q1, median, Q3) of ``values`` (numpy's linear interpolation)."""
+    q1, median, q3 = np.percentile(np.asarray(list(values), dtype=float), [25, 50, 75])
+    return float(q1), float(median), float(q3)
+
+
 def summarize(rows: Iterable[dict], worlds: Sequence[str] | None = None) -> list[dict]:
     """One summary per (world, start, budget) of episode rows.
 
@@ -53,18 +71,15 @@ def summarize(rows: Iterable[dict], worlds: Sequence[str] | None = None) -> list
     paper's). Ordered by world (``worlds`` first, in that order, then by name), start,
     budget.
     """
-    groups: dict[tuple[str, int, int], list[dict]] = {}
-    for row in rows:
-        groups.setdefault((row["world"], int(row["start"]), int(row["budget"])), []).append(row)
+    groups = group_rows(rows, lambda r: (r["world"], int(r["start"]), int(r["budget"])))
     world_order = _ordered({w for w, _, _ in groups}, worlds)
     summaries = []
     for key in sorted(groups, key=lambda k: (world_order.index(k[0]), k[1], k[2])):
         world, start, budget = key
-        ratios = np.array([r["extra_step_ratio"] for r in groups[key]], dtype=float)
-        q1, median, q3 = np.percentile(ratios, [25, 50, 75])
+        q1, median, q3 = quartiles(r["extra_step_ratio"] for r in groups[key])
         summaries.append({
-            "world": world, "start": start, "budget": budget, "trials": len(ratios),
-            "median": float(median), "q1": float(q1), "q3": float(q3), "iqr": float(q3 - q1),
+            "world": world, "start": start, "budget": budget, "trials": len(groups[key]),
+            "median": median, "q1": q1, "q3": q3, "iqr": q3 - q1,
             "capped": sum(bool(r["capped"]) for r in groups[key]),
             "paper": paper_value(world, start, budget)})
     return summaries

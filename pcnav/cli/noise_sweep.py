@@ -1,6 +1,6 @@
 """``pcnav noise-sweep CONFIG``: one dynamic sweep per odometry-noise level, then the
 table and figure of extra step ratio and odometry error against the level
-(pcnav.noise_sweep).
+(pcnav.studies.noise_sweep).
 
 One resumable sweep per level in ``OUT/noise_<percent>/`` (rerunning skips the stored
 trials), then ``odometry_noise.csv``, ``odometry_noise.md`` and ``odometry_noise.png``
@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.commands.run import add_variant_sweep_options, run_variant_sweep_command
-from pcnav.errors import PcnavError
+from pcnav.cli.options import add_variant_sweep_options, number, run_variant_sweep_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,16 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def noise_sweep(args: argparse.Namespace) -> int:
-    from pcnav.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
+    from pcnav.studies.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
 
-    levels = []
-    if args.level:
-        for level in args.level:
-            try:
-                float(level)
-            except ValueError:
-                raise PcnavError(f"--level {level!r}: not a number") from None
-        levels.append(f"robot.noise_levels=[{', '.join(args.level)}]")
+    levels = ([("robot", "noise_levels", [number("--level", level) for level in args.level])]
+              if args.level else [])
     return run_variant_sweep_command(
         args, levels, run=run_noise_sweep, write=write_noise_sweep,
         variants_of=lambda cfg: levels_of(cfg, args.config), what="odometry noise")

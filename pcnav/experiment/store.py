@@ -19,26 +19,24 @@ whole trials behind; the parent process is the single writer.
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import io
 import json
 import sqlite3
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pcnav.config import Config
+from pcnav.config import Config, from_dict
 from pcnav.errors import PcnavError
-from pcnav.files import atomic_path
+from pcnav.experiment.records import EPISODE_COLUMNS, EpisodeRecord, TrialResult
+from pcnav.experiment.trial import Session
+from pcnav.report.tables import format_budget
 
 SCHEMA_VERSION = 1
-
-EPISODE_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
-                   "extra_step_ratio", "reached_goal", "capped", "contacts", "seconds")
-"""The columns of episodes.csv, in order."""
 
 GROWABLE_KEYS = (("protocol", "worlds"), ("protocol", "budgets"), ("protocol", "trials"))
 """Config keys that may differ between runs into one folder: they only add or drop trials."""
@@ -245,10 +243,8 @@ class ResultStore:
             rows.append(row)
         return rows
 
-    def load_trial(self, world: str, budget: int, trial: int) -> Any:
+    def load_trial(self, world: str, budget: int, trial: int) -> TrialResult:
         """One stored trial as a ``TrialResult`` (trajectories and snapshot included)."""
-        from pcnav.runner import EpisodeRecord, TrialResult  # the runner pulls in the simulator
-
         key = (world, int(budget), int(trial))
         head = self._db.execute(
             "SELECT seed, online_seconds, replay_seconds FROM trials "
@@ -282,13 +278,72 @@ class ResultStore:
         return json.loads(row[0])
 
 
-def write_episodes_csv(rows: Iterable[dict], path: str | Path) -> Path:
-    """Write episode rows to CSV (booleans as 0/1, floats in full precision)."""
-    path = Path(path)
-    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(EPISODE_COLUMNS)
-        for row in rows:
-            writer.writerow([int(v) if isinstance(v, bool) else repr(v) if isinstance(v, float)
-                             else v for v in (row[c] for c in EPISODE_COLUMNS)])
-    return path
+class StoredTrialError(PcnavError):
+    """A results folder, world, budget or trial that is not stored, or whose world file
+    is gone."""
+
+
+@dataclass
+class StoredTrial:
+    """A trial read back from a results folder, with the session it ran in rebuilt from
+    its own stored config (same worlds, place cells and simulator settings)."""
+
+    result: TrialResult
+    config: Config
+    session: Session
+    world_path: str
+
+    @property
+    def world(self):
+        return self.session.world(self.world_path)
+
+    @property
+    def cells(self):
+        return self.session.cells(self.world_path)
+
+
+def _choose(label: str, flag: str, wanted, available: list):
+    if wanted is None:
+        if len(available) != 1:
+            raise StoredTrialError(f"the results hold {len(available)} {label}s "
+                                   f"({', '.join(map(str, available))}): choose one with {flag}")
+        return available[0]
+    if wanted not in available:
+        raise StoredTrialError(f"{flag} {wanted}: no such {label} in the results "
+                               f"(stored: {', '.join(map(str, available))})")
+    return wanted
+
+
+def open_stored_trial(folder: str | Path, trial: int, world: str | None = None,
+                      budget: int | None = None) -> StoredTrial:
+    """Read one trial of ``folder/results.sqlite`` (written by ``pcnav run``) and rebuild
+    its session from the config it ran under.
+
+    ``world``/``budget`` may be omitted when the folder holds only one. Raises
+    StoredTrialError (one line) for a missing folder or store, an unknown world, budget
+    or trial, or a world file that is not there any more.
+    """
+    folder = Path(folder)
+    store_path = folder / "results.sqlite"
+    if not folder.is_dir():
+        raise StoredTrialError(f"{folder}: no such results folder")
+    if not store_path.is_file():
+        raise StoredTrialError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
+    with ResultStore(store_path) as store:
+        keys = store.stored_keys()
+        if not keys:
+            raise StoredTrialError(f"{store_path}: holds no trials yet")
+        name = _choose("world", "--world", world, sorted({w for w, _, _ in keys}))
+        rb = _choose("budget", "--budget", budget, sorted({b for w, b, _ in keys if w == name}))
+        trials = sorted(t for w, b, t in keys if (w, b) == (name, rb))
+        if trial not in trials:
+            raise StoredTrialError(f"--trial {trial}: no such trial of {name} "
+                                   f"RB={format_budget(rb)} (stored: {trials[0]}-{trials[-1]})")
+        result = store.load_trial(name, rb, trial)
+        cfg = from_dict(store.trial_config(name, rb, trial), f"{store_path} trial config")
+    session = Session(cfg)
+    for path in cfg.protocol.worlds:
+        if Path(path).is_file() and session.world(path).name == name:
+            return StoredTrial(result, cfg, session, path)
+    raise StoredTrialError(f"world {name}: none of the trial's world files is there any more "
+                           f"({', '.join(cfg.protocol.worlds)})")

@@ -15,12 +15,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from pcnav.config import Config
-from pcnav.core.path_matrix import PathMatrix
+from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
-from pcnav.sim.world import World
+from pcnav.files import atomic_path
+from pcnav.geometry import Footprint
+from pcnav.report.plots import new_axes, save_figure
+from pcnav.sim.world import World, load_world
 
 
 @dataclass
@@ -76,10 +82,10 @@ def heading_deg(v: np.ndarray) -> float:
     return float(np.degrees(np.arctan2(v[1], v[0])))
 
 
-def run_detours(cfg: Config, world: World) -> list[DetourResult]:
-    """Walk each scripted path with a fresh path matrix and check the property."""
-    cells = PlaceCells.from_config(cfg.place_cells, world.arena,
-                                   base_dir=Path(world.source).parent if world.source else None)
+def run_detours(cfg: Config, world: World, cells: PlaceCells | None = None) -> list[DetourResult]:
+    """Walk each scripted path with a fresh path matrix and check the property (cells:
+    the world's place cells, :meth:`PlaceCells.for_world` unless given)."""
+    cells = cells or PlaceCells.for_world(cfg.place_cells, world)
     return [measure_path(name, waypoints, detour, cells, world, cfg)
             for name, (waypoints, detour) in scripted_paths(world, cfg).items()]
 
@@ -89,7 +95,7 @@ def measure_path(name: str, waypoints: np.ndarray, detour: np.ndarray, cells: Pl
     """Walk one polyline into a fresh path matrix; compare the detour cell's strongest
     connection with the heading of the route onward, from ``detour`` to the goal."""
     positions = walk(waypoints, cfg.robot.step)
-    path_matrix = PathMatrix(cells, world.segments(), max_step=cfg.robot.step * 1.5)
+    path_matrix = PathMatrix(cells, world.segments(), max_step=cfg.robot.step * STEP_SLACK)
     path_matrix.update_along(cells, positions)
     strongest, strength = path_matrix.strongest_connections()
     cell = int(np.argmin(np.linalg.norm(cells.centres - detour, axis=1)))
@@ -116,12 +122,9 @@ def detours_table(results: list[DetourResult]) -> str:
 
 def plot_detour(result: DetourResult, cells: PlaceCells, world: World, *, fig=None, ax=None):
     """Strongest outgoing connection of every cell (arrows) over the walked path."""
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(4.4, 6))
+    fig, ax = new_axes(fig, ax, size=(4.4, 6))
     x0, x1, y0, y1 = world.arena
-    ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.5, color="k"))
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.5, color="k"))
     for x_a, y_a, x_b, y_b in np.asarray(world.walls).reshape(-1, 4):
         ax.plot([x_a, x_b], [y_a, y_b], color="k", lw=2)
     ax.plot(*result.positions.T, color="tab:orange", lw=1, alpha=0.7, label="walked path")
@@ -144,15 +147,8 @@ def plot_detour(result: DetourResult, cells: PlaceCells, world: World, *, fig=No
 
 
 def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
-    """Run the Fig. 4 experiment on the first world; write detours.md and figures/detours.png."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from pcnav.geometry import Footprint
-    from pcnav.sim.world import load_world
-
+    """Run the Fig. 4 experiment on the first world; write detours.md and figures/detours.png,
+    each whole or not at all."""
     if not cfg.protocol.worlds:
         raise ConfigError("protocol.worlds: the detours experiment needs one world")
     world = load_world(cfg.protocol.worlds[0], defaults=cfg.world,
@@ -160,17 +156,17 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
     if not 1 <= cfg.detours.start <= len(world.starts):
         raise ConfigError(f"detours.start: {world.name} has starts 1-{len(world.starts)}, "
                           f"not {cfg.detours.start}")
-    results = run_detours(cfg, world)
-    cells = PlaceCells.from_config(cfg.place_cells, world.arena,
-                                   base_dir=Path(world.source).parent if world.source else None)
+    cells = PlaceCells.for_world(cfg.place_cells, world)
+    results = run_detours(cfg, world, cells)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, len(results), figsize=(4.4 * len(results), 6), squeeze=False)
-    for ax, result in zip(axes[0], results, strict=True):
+    fig = Figure(figsize=(4.4 * len(results), 6))
+    FigureCanvasAgg(fig)
+    for ax, result in zip(fig.subplots(1, len(results), squeeze=False)[0], results, strict=True):
         plot_detour(result, cells, world, fig=fig, ax=ax)
     fig.suptitle("Strongest outgoing connection of each place cell after one scripted path")
     fig.tight_layout()
-    fig.savefig(out / "figures" / "detours.png", dpi=120)
-    plt.close(fig)
-    (out / "detours.md").write_text(f"# Path-matrix property on {world.name} (Fig. 4)\n\n"
-                                    + detours_table(results))
+    save_figure(fig, out / "figures" / "detours.png", dpi=120)
+    with atomic_path(out / "detours.md") as tmp:
+        tmp.write_text(f"# Path-matrix property on {world.name} (Fig. 4)\n\n"
+                       + detours_table(results), encoding="utf-8")
     return results

@@ -100,7 +100,7 @@ def check(args: argparse.Namespace) -> int:
 
 
 def plot(args: argparse.Namespace) -> int:
-    from pcnav.plots import plot_world, save_figure
+    from pcnav.report.plots import plot_world, save_figure
     from pcnav.sim.planner import optimal_path
     from pcnav.sim.world import load_world
 
@@ -116,10 +116,7 @@ def plot(args: argparse.Namespace) -> int:
     if args.cells:
         from pcnav.core.place_cells import PlaceCells
 
-        cfg = PlaceCellConfig()
-        layout = (PlaceCells.from_csv(world.place_cells, cfg.alpha) if world.place_cells
-                  else PlaceCells.uniform(cfg, world.arena))
-        cells = layout.centres
+        cells = PlaceCells.for_world(PlaceCellConfig(), world).centres
     fig, ax = plot_world(world, paths=paths, cells=cells)
     ax.set_title(f"{world.name}: optimal paths ({args.robot} robot)")
     save_figure(fig, out)

@@ -21,8 +21,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from pcnav.plots import PATH_COLORS, new_axes, plot_world, save_figure
-from pcnav.report import PAPER_ALIASES, format_budget, paper_value
+from pcnav.report.plots import PATH_COLORS, new_axes, plot_world, save_figure
+from pcnav.report.tables import PAPER_ALIASES, format_budget, paper_value
 
 BUDGET_COLORS = ("tab:gray", "tab:blue", "tab:orange", "tab:green", "tab:purple")
 
@@ -132,12 +132,11 @@ def write_figures(store: Any, session: Any, specs: Sequence[Any],
                   fig_dir: str | Path) -> list[Path]:
     """Write every figure of a sweep into ``fig_dir``; returns the PNG paths.
 
-    ``store``: the ResultStore; ``session``: the runner's Session (worlds, place cells,
-    optimal paths); ``specs``: the sweep's TrialSpecs. Per world: Fig. 5, Fig. 6, Fig. 7
-    (the first trial of each budget) and the path matrix / value map after episode 1.
+    ``store``: the ResultStore; ``session``: the experiment's Session (worlds, place
+    cells, optimal paths); ``specs``: the sweep's TrialSpecs. Per world: Fig. 5, Fig. 6,
+    Fig. 7 (the first trial of each budget) and the path matrix / value map after
+    episode 1.
     """
-    from pcnav.sim.planner import optimal_path
-
     fig_dir = Path(fig_dir)
     fig_dir.mkdir(parents=True, exist_ok=True)
     cfg = session.cfg
@@ -154,8 +153,8 @@ def write_figures(store: Any, session: Any, specs: Sequence[Any],
         budgets = sorted({s.budget for s in mine})
         first = {b: min(s.trial for s in mine if s.budget == b) for b in budgets}
 
-        paths = [optimal_path(world, xy, session.footprint, cfg.robot.step) for xy in world.starts]
-        save(plot_optimal_paths(world, paths)[0], f"{world.name}_fig5_optimal_paths.png")
+        save(plot_optimal_paths(world, session.optimal_paths(world_path))[0],
+             f"{world.name}_fig5_optimal_paths.png")
 
         rows = store.episode_rows([s.key for s in mine])
         save(plot_extra_step_ratios(rows, world.name)[0],

@@ -1,5 +1,5 @@
 """``pcnav budget-curve CONFIG``: every replay strategy's sweep over the budgets, then
-the table and figure of episodes 2-4 against the budget (pcnav.budget_curve).
+the table and figure of episodes 2-4 against the budget (pcnav.studies.budget_curve).
 
 One resumable sweep per strategy in ``OUT/<strategy>/`` (rerunning skips the stored
 trials), then ``budget_curve.csv``, ``budget_curve.md`` and ``budget_curve.png`` in
@@ -10,9 +10,8 @@ protocol.trials; ``--tables-only`` runs nothing and tabulates what is stored.
 from __future__ import annotations
 
 import argparse
-import json
 
-from pcnav.commands.run import add_variant_sweep_options, run_variant_sweep_command
+from pcnav.cli.options import add_variant_sweep_options, run_variant_sweep_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,9 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def budget_curve(args: argparse.Namespace) -> int:
-    from pcnav.budget_curve import run_budget_curve, strategies_of, write_budget_curve
+    from pcnav.studies.budget_curve import run_budget_curve, strategies_of, write_budget_curve
 
-    strategies = [f"replay.strategies={json.dumps(args.strategy)}"] if args.strategy else []
+    strategies = [("replay", "strategies", args.strategy)] if args.strategy else []
     return run_variant_sweep_command(args, strategies, run=run_budget_curve,
                                      write=write_budget_curve, variants_of=strategies_of,
                                      what="budget curve")

@@ -1,4 +1,4 @@
-"""Analyses beyond the paper: why robots get stuck after replay.
+"""Why robots get stuck after replay (``pcnav stuck``).
 
 :func:`learner_before_episode` reruns one stored trial (same seeds, same code path as
 ``Session.run_trial``) up to the start of one episode, and checks the rerun against
@@ -22,10 +22,11 @@ from matplotlib.figure import Figure
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.errors import PcnavError
+from pcnav.experiment.store import open_stored_trial
+from pcnav.experiment.trial import Session, TrialRun
 from pcnav.geometry import HEADINGS
-from pcnav.plots import new_axes, plot_world
-from pcnav.report import format_budget
-from pcnav.runner import Session, TrialRun
+from pcnav.report.plots import new_axes, plot_world
+from pcnav.report.tables import format_budget
 
 
 @dataclass
@@ -84,41 +85,25 @@ def load_stuck_case(folder: str | Path, world: str, budget: int, trial: int,
     """Read a trial from ``folder/results.sqlite``, check that ``episode`` (1-based) hit
     the step cap, and rerun the trial with its stored config up to that episode.
 
-    Raises StuckCaseError (one line) for a missing store, an unknown world, budget,
-    trial or episode, an episode that reached the goal, or a rerun that differs from
-    what is stored (results of other code).
+    Raises StoredTrialError or StuckCaseError (one line) for a missing store, an unknown
+    world, budget, trial or episode, an episode that reached the goal, or a rerun that
+    differs from what is stored (results of other code).
     """
-    from pcnav.config import from_dict
-    from pcnav.results import ResultStore
-
-    store_path = Path(folder) / "results.sqlite"
-    if not store_path.is_file():
-        raise StuckCaseError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
+    stored = open_stored_trial(folder, trial, world=world, budget=budget)
+    episodes = stored.result.episodes
     name = f"{world} RB={format_budget(budget)} trial {trial}"
-    with ResultStore(store_path) as store:
-        if (world, budget, trial) not in store.stored_keys():
-            raise StuckCaseError(f"{store_path}: no trial {name}")
-        stored = store.load_trial(world, budget, trial)
-        cfg = from_dict(store.trial_config(world, budget, trial), f"{store_path} trial config")
-    if not 1 <= episode <= len(stored.episodes):
-        raise StuckCaseError(f"--episode {episode}: {name} has episodes "
-                             f"1-{len(stored.episodes)}")
-    record = stored.episodes[episode - 1]
+    if not 1 <= episode <= len(episodes):
+        raise StuckCaseError(f"--episode {episode}: {name} has episodes 1-{len(episodes)}")
+    record = episodes[episode - 1]
     if not record.capped:
         raise StuckCaseError(f"{name} episode {episode} reached the goal in {record.actions} "
                              "actions: not capped")
-    session = Session(cfg)
-    paths = [p for p in cfg.protocol.worlds if Path(p).is_file()
-             and session.world(p).name == world]
-    if not paths:
-        raise StuckCaseError(f"world {world}: none of the trial's world files is there any "
-                             f"more ({', '.join(cfg.protocol.worlds)})")
     try:
-        start = learner_before_episode(session, paths[0], budget, trial, episode,
-                                       [ep.actions for ep in stored.episodes])
+        start = learner_before_episode(stored.session, stored.world_path, budget, trial,
+                                       episode, [ep.actions for ep in episodes])
     except ValueError as err:
         raise StuckCaseError(str(err)) from None
-    return StuckCase(session, paths[0], budget, trial, start)
+    return StuckCase(stored.session, stored.world_path, budget, trial, start)
 
 
 def oscillation(xy: np.ndarray, tail: int = 400) -> tuple[np.ndarray, np.ndarray]:
@@ -173,53 +158,3 @@ def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = 
                  f"episode {start.episode}: capped")
     ax.legend(loc="upper center", fontsize=7, bbox_to_anchor=(0.5, -0.08), frameon=False)
     return fig, ax
-
-
-def paired_comparison(baseline: list[dict], remedy: list[dict], budget: int, *,
-                      seed: int = 0, resamples: int = 2000) -> list[dict]:
-    """Episodes 2-4 of two sweeps of the same trials (same seeds: ``pcnav run`` derives a
-    trial's seed from the world, budget and trial index only) compared per world and
-    start: median extra step ratio and quartiles of each, capped episodes of each, and
-    the difference of the medians (remedy - baseline) with a 95% paired-bootstrap
-    interval (trials resampled with replacement, the same trials for both).
-
-    baseline/remedy: episode rows (``ResultStore.episode_rows()``); budget: the one
-    compared. Only trials stored in both are used.
-    """
-    def by_key(rows):
-        return {(r["world"], r["start"], r["trial"]): r["extra_step_ratio"]
-                for r in rows if r["budget"] == budget and r["episode"] >= 2}
-
-    base, other = by_key(baseline), by_key(remedy)
-    capped_base = {(r["world"], r["start"], r["trial"]) for r in baseline if r["capped"]}
-    capped_other = {(r["world"], r["start"], r["trial"]) for r in remedy if r["capped"]}
-    rng = np.random.default_rng(seed)
-    out = []
-    for world, start in sorted({k[:2] for k in base.keys() & other.keys()}):
-        keys = sorted(k for k in base.keys() & other.keys() if k[:2] == (world, start))
-        b = np.array([base[k] for k in keys])
-        r = np.array([other[k] for k in keys])
-        draws = rng.integers(len(keys), size=(resamples, len(keys)))
-        diffs = np.median(r[draws], axis=1) - np.median(b[draws], axis=1)
-        low, high = np.percentile(diffs, [2.5, 97.5])
-        out.append({"world": world, "start": start, "trials": len(keys),
-                    "baseline": tuple(np.percentile(b, [50, 25, 75])),
-                    "remedy": tuple(np.percentile(r, [50, 25, 75])),
-                    "capped_baseline": sum(k in capped_base for k in keys),
-                    "capped_remedy": sum(k in capped_other for k in keys),
-                    "difference": float(np.median(r) - np.median(b)),
-                    "interval": (float(low), float(high))})
-    return out
-
-
-def comparison_markdown(rows: list[dict], name: str) -> str:
-    """The table of :func:`paired_comparison` (``name``: the remedy's label)."""
-    lines = [f"| world:start | baseline median [Q1, Q3] (capped) | {name} median [Q1, Q3] "
-             "(capped) | difference of medians [95% paired bootstrap] |", "|---|---|---|---|"]
-    for r in rows:
-        cells = [f"{r[k][0]:.2f} [{r[k][1]:.2f}, {r[k][2]:.2f}] ({r['capped_' + k]})"
-                 for k in ("baseline", "remedy")]
-        low, high = r["interval"]
-        lines.append(f"| {r['world']}:{r['start']} | {cells[0]} | {cells[1]} | "
-                     f"{r['difference']:+.2f} [{low:+.2f}, {high:+.2f}] |")
-    return "\n".join(lines) + "\n"

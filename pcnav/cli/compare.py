@@ -1,0 +1,48 @@
+"""``pcnav compare BASELINE REMEDY --budget B``: a paired comparison of two results
+folders of the same trials (pcnav.studies.compare).
+
+Per world and start (episodes 2-4, the budget's trials stored in both) and pooled: the
+median extra step ratio and quartiles of each folder, their capped episodes, and the
+difference of the medians with a 95 % paired-bootstrap interval. Prints the markdown
+table (the README's remedy table is ``pcnav compare results/table1
+results/table1_remedy --budget 16e6 --name "actor_bound = 10"``); ``--out`` also
+writes it to a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from pcnav.cli.options import integer, parse_budget
+from pcnav.errors import PcnavError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "compare", help="paired comparison of two results folders of the same trials",
+        description=__doc__.splitlines()[0])
+    parser.add_argument("baseline", metavar="BASELINE", help="results folder of 'pcnav run'")
+    parser.add_argument("remedy", metavar="REMEDY", help="results folder of the same trials "
+                        "under another config")
+    parser.add_argument("--budget", required=True, metavar="B", help="replay budget, e.g. 16e6")
+    parser.add_argument("--name", default="remedy", help="the remedy's column label")
+    parser.add_argument("--out", metavar="FILE.md", help="also write the table to this file")
+    parser.add_argument("--resamples", default="2000", help="bootstrap resamples (default 2000)")
+    parser.add_argument("--seed", default="0", help="bootstrap seed (default 0)")
+    parser.set_defaults(func=compare)
+
+
+def compare(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from pcnav.studies.compare import compare_folders
+
+    resamples = integer("--resamples", args.resamples)
+    if resamples < 1:
+        raise PcnavError(f"--resamples {resamples}: must be >= 1")
+    if args.out is not None and not Path(args.out).resolve().parent.is_dir():
+        raise PcnavError(f"--out {args.out}: no such folder {Path(args.out).resolve().parent}")
+    print(compare_folders(args.baseline, args.remedy, parse_budget(args.budget), args.name,
+                          seed=integer("--seed", args.seed), resamples=resamples,
+                          out=args.out), end="")
+    return 0

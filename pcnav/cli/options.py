@@ -1,0 +1,92 @@
+"""What several commands share: flags parsed once into numbers, the default results
+folder, and the options and body of the commands that run one sweep per variant of a
+config (budget-curve: per strategy; noise-sweep: per noise level).
+
+A flag's parsed value reaches the config as a ``(section, key, value)`` override (see
+:func:`pcnav.config.load_config`), checked there like a value in the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from pcnav.config import load_config
+from pcnav.errors import PcnavError
+
+
+def integer(flag: str, text: str) -> int:
+    """A whole-number flag's value."""
+    try:
+        return int(text)
+    except ValueError:
+        raise PcnavError(f"{flag} {text!r}: not an integer") from None
+
+
+def number(flag: str, text: str) -> float:
+    """A numeric flag's value."""
+    try:
+        return float(text)
+    except ValueError:
+        raise PcnavError(f"{flag} {text!r}: not a number") from None
+
+
+def parse_budget(text: str) -> int:
+    """A --budget value: a whole number of replay events, written 16000000 or 16e6."""
+    value = number("--budget", text)
+    if not math.isfinite(value) or not value.is_integer():
+        raise PcnavError(f"--budget {text!r}: must be a whole number of replay events")
+    return int(value)
+
+
+def parse_workers(text: str | None) -> int | None:
+    """A --workers value: None (the default, one per core) or a whole number >= 1."""
+    if text is None:
+        return None
+    workers = integer("--workers", text)
+    if workers < 1:
+        raise PcnavError(f"--workers {workers}: must be >= 1")
+    return workers
+
+
+def results_folder(out: str | None, config: str | Path) -> Path:
+    """--out, or by default ``results/<config stem>``."""
+    return Path(out) if out else Path("results") / Path(config).stem
+
+
+def add_variant_sweep_options(parser: argparse.ArgumentParser, variant: str) -> None:
+    """The options of the commands that run one sweep per variant of a config."""
+    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
+    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
+    parser.add_argument("--trials", help=f"trials per world, budget and {variant} "
+                        "(protocol.trials)")
+    parser.add_argument("--set", action="append", default=[], dest="overrides",
+                        metavar="SECTION.KEY=VALUE", help="override any config value "
+                        "(repeatable)")
+    parser.add_argument("--tables-only", action="store_true",
+                        help="run nothing: write the table and figure from stored results")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list, *,
+                              run, write, variants_of, what: str) -> int:
+    """The body of a command made with :func:`add_variant_sweep_options`: load the config
+    (with --set, --trials and ``variant_overrides``), then run (or, with --tables-only,
+    only tabulate) the sweeps into --out; prints where the table and figure are.
+
+    run(cfg, out, source=, workers=, progress=) and write(out, variants) return the paths
+    written; variants_of(cfg) lists the config's variants."""
+    overrides = list(args.overrides)
+    if args.trials is not None:
+        overrides.append(f"protocol.trials={args.trials}")
+    cfg = load_config(args.config, overrides + variant_overrides)
+    workers = parse_workers(args.workers)
+    out = results_folder(args.out, args.config)
+    if args.tables_only:
+        paths = write(out, variants_of(cfg))
+    else:
+        paths = run(cfg, out, source=args.config, workers=workers,
+                    progress=not args.no_progress)
+    print(f"{what}: " + ", ".join(map(str, paths)))
+    return 0

@@ -1,0 +1,82 @@
+"""``pcnav run CONFIG.toml``: the paper's experiment end to end (a resumable sweep).
+
+A config with ``[protocol] kind = "detours"`` runs the Fig. 4 experiment instead
+(pcnav.studies.detours); its exit status is 1 when the path-matrix property fails.
+
+Flags map onto config keys (checked like values in the file): ``--trials`` ->
+protocol.trials, ``--world`` (repeatable, replaces the list) -> protocol.worlds,
+``--budget`` (repeatable, replaces the list) -> protocol.budgets, ``--motion`` ->
+robot.motion, ``--seed`` -> protocol.seed. They are applied after every ``--set``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pcnav.cli.options import parse_budget, parse_workers, results_folder
+from pcnav.config import load_config
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "run", help="run an experiment config (a resumable sweep of trials)",
+        description=__doc__.splitlines()[0])
+    parser.add_argument("config", help="experiment config (TOML)")
+    parser.add_argument("--out", help="results folder (default: results/<config stem>); "
+                        "rerunning into it skips the trials already stored")
+    parser.add_argument("--trials", help="trials per world and budget (protocol.trials)")
+    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
+    parser.add_argument("--world", action="append", metavar="PATH",
+                        help="world file, pcnav TOML or the authors' XML (repeatable; "
+                             "replaces protocol.worlds)")
+    parser.add_argument("--budget", action="append", metavar="B",
+                        help="replay events between episodes, e.g. 16e6 (repeatable; "
+                             "replaces protocol.budgets)")
+    parser.add_argument("--motion", help="kinematic or dynamic (robot.motion)")
+    parser.add_argument("--seed", help="experiment seed (protocol.seed)")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        dest="overrides", help="override any config value (repeatable)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the trials on a Dask cluster, e.g. tcp://host:8786")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def flag_overrides(args: argparse.Namespace) -> list:
+    """The config overrides of the command's flags (see ``load_config``), after every --set."""
+    overrides = list(args.overrides)
+    if args.trials is not None:
+        overrides.append(f"protocol.trials={args.trials}")
+    if args.seed is not None:
+        overrides.append(f"protocol.seed={args.seed}")
+    if args.motion is not None:
+        overrides.append(("robot", "motion", args.motion))
+    if args.world:
+        # --world paths are the user's, relative to the working directory.
+        overrides.append(("protocol", "worlds", [str(Path(w).resolve()) for w in args.world]))
+    if args.budget:
+        overrides.append(("protocol", "budgets", [parse_budget(b) for b in args.budget]))
+    return overrides
+
+
+def run(args: argparse.Namespace) -> int:
+    from pcnav.experiment.sweep import run_sweep  # the sweep pulls in PyBullet and numba
+
+    config_path = Path(args.config)
+    cfg = load_config(config_path, flag_overrides(args))
+    workers = parse_workers(args.workers)
+    out = results_folder(args.out, config_path)
+    if cfg.protocol.kind == "detours":
+        from pcnav.studies.detours import run_detours_experiment
+
+        results = run_detours_experiment(cfg, out)
+        for r in results:
+            print(f"{r.name}: strongest connection at the detour cell {r.error_deg:.1f} deg "
+                  f"off the route ({'holds' if r.holds else 'fails'})")
+        print(f"table: {out / 'detours.md'}\nfigure: {out / 'figures' / 'detours.png'}")
+        return 0 if all(r.holds for r in results) else 1
+    run_sweep(cfg, out, source=str(config_path), workers=workers, scheduler=args.scheduler,
+              figures=not args.no_figures, progress=not args.no_progress)
+    return 0

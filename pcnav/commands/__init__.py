@@ -1,1 +1,0 @@
-"""Sub-commands of ``pcnav``: each module defines ``register(subparsers)``."""

@@ -1,0 +1,3 @@
+"""Running the experiment: trials where the learning core meets the simulator
+(``trial``), what they leave behind (``records``), the results store (``store``) and
+sweeps over worlds x budgets x trials (``sweep``)."""

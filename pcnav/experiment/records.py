@@ -1,0 +1,75 @@
+"""What a trial leaves behind: its episodes and replay phases (``TrialResult``), and
+episodes.csv, the table of every episode of a sweep."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pcnav.files import atomic_path
+
+EPISODE_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
+                   "extra_step_ratio", "reached_goal", "capped", "contacts", "seconds")
+"""The columns of episodes.csv, in order."""
+
+
+@dataclass
+class EpisodeRecord:
+    """One online episode. Trajectories are (actions + 1, 2) arrays in metres."""
+
+    world: str
+    budget: int
+    trial: int
+    episode: int
+    start: int
+    actions: int
+    optimal_actions: int
+    extra_step_ratio: float
+    reached_goal: bool
+    capped: bool
+    contacts: int
+    seconds: float
+    true_xy: np.ndarray = field(repr=False)
+    odometry_xy: np.ndarray = field(repr=False)
+
+    def row(self) -> dict:
+        """The scalar columns, for tables and CSV."""
+        return {k: v for k, v in asdict(self).items() if k not in ("true_xy", "odometry_xy")}
+
+
+@dataclass
+class TrialResult:
+    """A whole trial: its episodes, its replay phases and a snapshot after episode 1.
+
+    The snapshot (taken after episode 1 and the replay phase that follows it) holds
+    the value map ``value`` (N,), the greedy action per cell ``greedy`` (N,), and the
+    path matrix's strongest outgoing connection per cell ``strongest`` (N,) (-1: none)
+    with its strength ``strength`` (N,). Beside it, the learner as each episode began:
+    ``value_per_episode`` and ``greedy_per_episode`` (episodes, N), for animations.
+    """
+
+    world: str
+    budget: int
+    trial: int
+    seed: int
+    episodes: list[EpisodeRecord]
+    replays: list[dict]
+    online_seconds: float
+    replay_seconds: float
+    snapshot: dict[str, np.ndarray] = field(repr=False)
+
+
+def write_episodes_csv(rows: Iterable[dict], path: str | Path) -> Path:
+    """Write episode rows to CSV (booleans as 0/1, floats in full precision)."""
+    path = Path(path)
+    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(EPISODE_COLUMNS)
+        for row in rows:
+            writer.writerow([int(v) if isinstance(v, bool) else repr(v) if isinstance(v, float)
+                             else v for v in (row[c] for c in EPISODE_COLUMNS)])
+    return path

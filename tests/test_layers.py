@@ -1,0 +1,130 @@
+"""The package's layers, read from its import graph (every import, at module level or
+inside a function): each layer imports only the layers below it, nothing imports the
+command line, and no module grows past ~400 lines."""
+
+import ast
+import shutil
+from pathlib import Path
+
+import pytest
+
+import pcnav
+
+PACKAGE = Path(pcnav.__file__).parent
+
+FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files")
+
+ALLOWED = {
+    "foundations": {"foundations"},
+    "core": {"foundations", "core"},
+    "sim": {"foundations", "sim"},
+    "report": {"foundations", "report"},
+    "experiment": {"foundations", "core", "sim", "report", "experiment"},
+    "envs": {"foundations", "core", "sim", "report", "envs"},
+    "studies": {"foundations", "core", "sim", "report", "experiment", "studies"},
+    "cli": {"foundations", "core", "sim", "report", "experiment", "studies", "cli"},
+    "entry": {"cli"},
+}
+"""The layers each layer may import. ``entry``: ``pcnav/__init__`` and ``__main__``."""
+
+FORBIDDEN_EXTERNAL = {"core": {"pybullet", "pybullet_utils", "matplotlib", "gymnasium"},
+                      "sim": {"matplotlib", "gymnasium"}}
+"""Third-party packages a layer must not import: the learning core runs without PyBullet."""
+
+MAX_LINES = 400
+
+
+def modules(root: Path) -> dict[str, Path]:
+    """Module name -> file of every module of the package at ``root``."""
+    names = {}
+    for path in sorted(root.rglob("*.py")):
+        parts = (root.name, *path.relative_to(root).with_suffix("").parts)
+        names[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return names
+
+
+def _imported(node: ast.AST, module: str, is_package: bool) -> list[str]:
+    if isinstance(node, ast.Import):
+        return [alias.name for alias in node.names]
+    if isinstance(node, ast.ImportFrom):
+        base = node.module or ""
+        if node.level:
+            package = module.split(".") if is_package else module.split(".")[:-1]
+            base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
+        return [f"{base}.{alias.name}" for alias in node.names] + [base]
+    return []
+
+
+def import_graph(root: Path) -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+    """(internal, external): for each module, the package's modules it imports and the
+    top-level third-party packages it imports."""
+    names = modules(root)
+    internal, external = {}, {}
+    for name, path in names.items():
+        internal[name], external[name] = set(), set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            for target in _imported(node, name, path.name == "__init__.py"):
+                if target.split(".")[0] != root.name:
+                    if target:
+                        external[name].add(target.split(".")[0])
+                    continue
+                while target not in names:  # from pcnav.x import a_function -> pcnav.x
+                    target = target.rpartition(".")[0]
+                if target != name and target != root.name:
+                    internal[name].add(target)
+    return internal, external
+
+
+def layer(module: str) -> str:
+    if module in FOUNDATIONS:
+        return "foundations"
+    parts = module.split(".")
+    if len(parts) == 1 or parts[1] == "__main__":
+        return "entry"
+    return parts[1]
+
+
+def violations(internal: dict[str, set[str]], external: dict[str, set[str]]) -> list[str]:
+    """Every import that breaks the layering, as 'importer -> imported (why)'."""
+    found = []
+    for module, targets in sorted(internal.items()):
+        if layer(module) not in ALLOWED:
+            found.append(f"{module}: in no layer")
+            continue
+        for target in sorted(targets):
+            if layer(target) not in ALLOWED[layer(module)]:
+                found.append(f"{module} -> {target} ({layer(module)} may not import "
+                             f"{layer(target)})")
+        for package in sorted(external[module] & FORBIDDEN_EXTERNAL.get(layer(module), set())):
+            found.append(f"{module} -> {package} ({layer(module)} may not import {package})")
+    return found
+
+
+def test_every_import_points_down_the_layers():
+    assert violations(*import_graph(PACKAGE)) == []
+
+
+def test_the_checker_catches_a_forbidden_import(tmp_path):
+    """The real package with one forbidden import added (inside a function, where it is
+    easy to miss) and a module outside every layer: exactly those are reported."""
+    root = tmp_path / "pcnav"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    assert violations(*import_graph(root)) == []
+    with (root / "core" / "replay.py").open("a") as handle:
+        handle.write("\n\ndef _draw():\n    from ..report.plots import new_axes\n"
+                     "    return new_axes\n")
+    (root / "sim" / "world.py").write_text((root / "sim" / "world.py").read_text()
+                                           + "\nimport pybullet  # fine in sim\n")
+    (root / "report" / "tables.py").write_text((root / "report" / "tables.py").read_text()
+                                               + "\nfrom pcnav.experiment.trial import Session\n")
+    (root / "misc.py").write_text("from pcnav.cli.main import main\n")
+    assert violations(*import_graph(root)) == [
+        "pcnav.core.replay -> pcnav.report.plots (core may not import report)",
+        "pcnav.misc: in no layer",
+        "pcnav.report.tables -> pcnav.experiment.trial (report may not import experiment)"]
+
+
+@pytest.mark.parametrize("module", sorted(modules(PACKAGE)))
+def test_no_module_is_over_400_lines(module):
+    lines = modules(PACKAGE)[module].read_text(encoding="utf-8").count("\n")
+    assert lines <= MAX_LINES, f"{module}: {lines} lines"
