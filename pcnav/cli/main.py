@@ -1,4 +1,4 @@
-"""The pcnav command line: one sub-command per module of pcnav.cli (see COMMANDS).
+"""The pcnav command line: experiments, worlds, animations and the studies beyond them.
 
 Bad input (a ``PcnavError``) prints one line, ``pcnav: error: ...``, and exits 2.
 """
