@@ -1,7 +1,7 @@
 """Simulator speed: actions per second (mask + move + pose), kinematic and dynamic, and masks.
 
 Usage: python benchmarks/sim.py [--json]. Random free actions from start 1 of a world of
-20 random walls (``generate_world(20, seed=0)``, MODEL.md section 1); targets on one core:
+20 random walls (``generate_world(20, seed=0)``, docs/model.md section 1); targets on one core:
 kinematic >= 10,000 actions/s, dynamic >= 200 actions/s.
 """
 

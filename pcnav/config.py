@@ -1,4 +1,4 @@
-"""Typed configuration: every default of MODEL.md lives here, and only here.
+"""Typed configuration: every default (docs/model.md section 10) lives here, and only here.
 
 A config file is TOML with one table per section below (``[learning]``,
 ``[replay]``, ...). Every key is optional; unknown keys, wrong types and values
@@ -30,7 +30,7 @@ def param(default: Any, doc: str, *, min: float | None = None, max: float | None
 
 @dataclass(frozen=True)
 class WorldConfig:
-    """The paper's arena and maze recipe (MODEL.md section 1), used by the generator."""
+    """The paper's arena and maze recipe (docs/model.md section 1), used by the generator."""
 
     arena: tuple[float, float, float, float] = param(
         (-1.1, 1.1, -1.5, 1.5), "arena bounds xmin, xmax, ymin, ymax (m)")
@@ -45,7 +45,7 @@ class WorldConfig:
 
 @dataclass(frozen=True)
 class PlaceCellConfig:
-    """Place-cell layout and activation (MODEL.md section 2)."""
+    """Place-cell layout and activation (docs/model.md section 2)."""
 
     layout: str = param("uniform", "'uniform' (grid below) or a CSV file of x,y,r")
     columns: int = param(20, "uniform grid: cells along x", min=1)
@@ -56,7 +56,7 @@ class PlaceCellConfig:
 
 @dataclass(frozen=True)
 class LearningConfig:
-    """Actor-critic and online learning (MODEL.md sections 3-4)."""
+    """Actor-critic and online learning (docs/model.md sections 3-4)."""
 
     gamma: float = param(0.95, "discount factor", min=0.0, max=1.0)
     alpha_v: float = param(0.4, "critic learning rate", min=0.0)
@@ -69,7 +69,7 @@ class LearningConfig:
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
     inhibitor: Literal["centre-line", "footprint"] = param(
         "centre-line", "obstacle inhibitor O_ij of the path matrix: 'centre-line' cuts pairs "
-        "whose centre-to-centre segment crosses a wall (MODEL.md); 'footprint' also cuts pairs "
+        "whose centre-to-centre segment crosses a wall (the paper's); 'footprint' also cuts pairs "
         "whose segment passes closer to an interior wall than the robot's footprint radius "
         "plus half a wall thickness, so replay teaches no move the body cannot make "
         "('johnson-redish' has no inhibitor at all)")
@@ -81,7 +81,7 @@ ReplayStrategy = Literal["path-matrix", "none", "max-connection", "johnson-redis
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    """Offline learning between episodes (MODEL.md sections 4-5)."""
+    """Offline learning between episodes (docs/model.md sections 4-5)."""
 
     strategy: ReplayStrategy = param(
         "path-matrix", "how replay events are produced: 'path-matrix' (the paper: softmax "
@@ -92,11 +92,11 @@ class ReplayConfig:
     threshold: float = param(1e-4, "T: only connections c_ij > T are replayed")
     max_sequence_events: int = param(1000, "a replay sequence ends after this many events", min=1)
     transition: Literal["centres", "one-step"] = param(
-        "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (MODEL.md); "
+        "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (the paper); "
         "'one-step' the point one robot step from p_i along the action (authors' simulator)")
     actor_bound: float = param(
         0.0, "replay clips the actor weights it changes to [-b, b] (bounded preferences); "
-        "0: unbounded (MODEL.md)", min=0.0)
+        "0: unbounded (the paper)", min=0.0)
     buffer_size: int = param(100_000, "'experience': online transitions kept (oldest dropped)",
                              min=1)
     priority_threshold: float = param(
@@ -108,7 +108,7 @@ class ReplayConfig:
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """The robot, its motion and its action-validity rule (MODEL.md section 8)."""
+    """The robot, its motion and its action-validity rule (docs/model.md section 8)."""
 
     motion: Literal["kinematic", "dynamic"] = param(
         "kinematic", "'kinematic': moves of exactly one step; 'dynamic': wheels and odometry")
@@ -130,7 +130,7 @@ class RobotConfig:
     point_radius: float = param(
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
-    # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
+    # Dynamic motion: wheel velocity control closed on odometry (docs/model.md section 8).
     time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
     solver_iterations: int = param(
         30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
@@ -170,7 +170,7 @@ class RobotConfig:
 
 @dataclass(frozen=True)
 class ProtocolConfig:
-    """Trials, episodes and budgets (MODEL.md section 6)."""
+    """Trials, episodes and budgets (docs/model.md section 6)."""
 
     kind: Literal["trials", "detours"] = param(
         "trials", "'trials': the paper's protocol (sec. 6); 'detours': the Fig. 4 experiment")
@@ -185,7 +185,7 @@ class ProtocolConfig:
 
 @dataclass(frozen=True)
 class DetoursConfig:
-    """The path-matrix property experiment (MODEL.md section 7, the paper's Fig. 4).
+    """The path-matrix property experiment (docs/model.md section 7, the paper's Fig. 4).
 
     The robot walks, in steps of robot.step, from a start straight toward the goal; at a
     fraction of the way (the detour cell) it takes a detour that comes back to

@@ -1,4 +1,4 @@
-"""Actor-critic (MODEL.md section 3): policy, momentum, TD(0) and the policy-gradient variant."""
+"""Actor-critic (docs/model.md section 3): policy, momentum, TD(0), the policy-gradient rule."""
 
 import math
 import warnings

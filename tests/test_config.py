@@ -1,4 +1,4 @@
-"""The typed config: defaults from MODEL.md, TOML loading, and errors that name the key."""
+"""The typed config: defaults (docs/model.md section 10), TOML loading, errors naming the key."""
 
 import dataclasses
 

@@ -1,4 +1,4 @@
-"""The path-matrix property of the paper's Fig. 4 (MODEL.md section 7)."""
+"""The path-matrix property of the paper's Fig. 4 (docs/model.md section 7)."""
 
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""Path matrix (MODEL.md section 4): Eq. 10, the obstacle inhibitor, sparse storage."""
+"""Path matrix (docs/model.md section 4): Eq. 10, the obstacle inhibitor, sparse storage."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Place cells (MODEL.md section 2): layouts, activations, the centre table."""
+"""Place cells (docs/model.md section 2): layouts, activations, the centre table."""
 
 from pathlib import Path
 from types import SimpleNamespace

@@ -1,4 +1,4 @@
-"""Replay (MODEL.md section 5): events, end rules, learning, determinism, kernel == reference.
+"""Replay (docs/model.md section 5): events, end rules, learning, determinism, kernel == reference.
 
 Most tests use *isolated* cells: centres 0.1 m apart with radius 0.04 m, visited by
 0.1 m steps from centre to centre. Only one cell is active at each centre (P = 1),

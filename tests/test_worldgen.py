@@ -1,4 +1,4 @@
-"""The maze generator: the recipe of MODEL.md section 1, deterministic, valid or refused."""
+"""The maze generator: the recipe of docs/model.md section 1, deterministic, valid or refused."""
 
 import numpy as np
 import pytest

@@ -1,7 +1,7 @@
 """``pcnav world generate|check|plot``: make, inspect and draw world files.
 
 - ``generate --walls N --seed S --out FILE [--name NAME]``: a random valid world
-  (MODEL.md section 1), written as pcnav TOML; nothing is written on failure.
+  (docs/model.md section 1), written as pcnav TOML; nothing is written on failure.
 - ``check FILE [--json] [--robot point|body]``: validate a world (pcnav TOML or the
   authors' XML) and print, per start, the minimum number of actions to the goal
   and the Euclidean shortest-path length (a lower bound).

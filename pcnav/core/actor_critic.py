@@ -1,4 +1,4 @@
-"""The place-cell actor-critic (MODEL.md section 3).
+"""The place-cell actor-critic (docs/model.md section 3).
 
 The state is the sparse normalised activation of the place cells (idx, p): the
 critic is V(s) = sum_i P_i V_i and the actor's preferences are

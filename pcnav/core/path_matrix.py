@@ -1,4 +1,4 @@
-"""The path matrix: what the robot remembers of its paths (MODEL.md section 4).
+"""The path matrix: what the robot remembers of its paths (docs/model.md section 4).
 
 After every online step t -> t+1, for every pair i != j of cells active at t or t+1,
 

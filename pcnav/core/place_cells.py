@@ -1,4 +1,4 @@
-"""Place cells: the state representation (MODEL.md section 2).
+"""Place cells: the state representation (docs/model.md section 2).
 
 Cell i has a centre c_i (m) and a field radius r_i (m). At position x, with
 d = |x - c_i|, its unnormalised activation is

@@ -224,7 +224,7 @@ def _reference_loop(t: dict, ac: ActorCritic, theta: float, budget: int, bound: 
 
 
 def _centre_next(tables: ReplayTables) -> bool:
-    """Whether each pair's next state is its target's centre (MODEL.md's transitions)."""
+    """Whether each pair's next state is its target's centre (the paper's transitions)."""
     return bool(np.array_equal(tables.next_row, tables.targets)
                 and np.array_equal(tables.next_ptr, tables.act_ptr)
                 and np.array_equal(tables.next_idx, tables.act_idx)

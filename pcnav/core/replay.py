@@ -1,4 +1,4 @@
-"""Replay: offline learning from the path matrix between episodes (MODEL.md section 5).
+"""Replay: offline learning from the path matrix between episodes (docs/model.md section 5).
 
 A replay phase performs ``budget`` replay events. A sequence starts at a cell drawn
 uniformly at random; one event from cell i draws j among C_i = {j != i : c_ij > T}
@@ -108,7 +108,7 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
                   step: float | None = None) -> ReplayTables:
     """Per-row sampling tables and centre activations for one replay phase.
 
-    step: None, the next state of pair (i, j) is the centre p_j (MODEL.md section 5);
+    step: None, the next state of pair (i, j) is the centre p_j (docs/model.md section 5);
     a length (m), it is p_i + step * (cos theta_a, sin theta_a), the place one action
     away, as in the authors' simulator.
     """

@@ -3,7 +3,7 @@
 Every strategy spends the same budget: B counts replay events, each one state-action
 pair and one TD(0) learning update with the online rule.
 
-- ``path-matrix``: the paper's replay (MODEL.md section 5), :func:`replay`.
+- ``path-matrix``: the paper's replay (docs/model.md section 5), :func:`replay`.
 - ``none``: no replay event, whatever the budget.
 - ``max-connection``: the same sequences, but from cell i always to its strongest
   connection j (argmax c_ij > T; the authors' 2020 deterministic replay).

@@ -12,7 +12,7 @@ agent picks one of the 8 allocentric actions (action j: turn to heading j pi/4, 
 - Observation: the pose the robot reports, (x, y, heading) as a float32 Box (m, m,
   rad in [-pi, pi]; odometry in dynamic mode, clipped to the arena). With
   ``place_cells=True`` it is a Dict instead: ``"pose"`` that Box and ``"place_cells"``
-  the (N,) float32 normalised activations P of the place cells at that pose (MODEL.md
+  the (N,) float32 normalised activations P of the place cells at that pose (docs/model.md
   section 2; zeros for inactive cells). A Dict keeps the two parts self-describing;
   ``gymnasium.wrappers.FlattenObservation`` turns it into one (3 + N,) Box.
 - Reward 1 on reaching the goal (the TRUE position within the goal radius), else 0.

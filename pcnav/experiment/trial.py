@@ -1,4 +1,4 @@
-"""Episodes and trials: where the learning core meets the simulator (MODEL.md section 6).
+"""Episodes and trials: where the learning core meets the simulator (docs/model.md section 6).
 
 An online episode reads the pose, the action mask, asks the learner for an action,
 executes it and learns online (TD and path matrix) until the goal or the cap. A

@@ -1,6 +1,6 @@
 """Table I: median extra step ratio (and interquartile range) per world:start x budget.
 
-The paper's values (MODEL.md section 6) stand beside ours for the paper's mazes
+The paper's values (docs/model.md section 6) stand beside ours for the paper's mazes
 M000, M104 and M204; the authors' ``open.xml`` loads under the name ``open`` and
 stands for M000.
 """

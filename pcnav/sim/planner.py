@@ -1,4 +1,4 @@
-"""Ground truth for the extra step ratio (MODEL.md section 6).
+"""Ground truth for the extra step ratio (docs/model.md section 6).
 
 ``min_actions``: A* over the 8-direction lattice of ``step``-long moves, nodes merged
 on a 1 mm grid (as the authors did), each move checked with exactly the simulator's

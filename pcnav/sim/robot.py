@@ -1,6 +1,6 @@
 """The robot in the scene: dynamic (URDF, wheels, odometry) or kinematic (exact moves).
 
-Action j (MODEL.md section 8): turn in place to heading theta_j = j pi / 4, drive
+Action j (docs/model.md section 8): turn in place to heading theta_j = j pi / 4, drive
 ``robot.step``, stop. Both robots answer ``reset``, ``execute``, ``pose`` (what the
 learner sees) and ``true_pose`` (ground truth), poses being (x, y, heading) in
 metres and radians, heading in [-pi, pi].

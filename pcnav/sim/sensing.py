@@ -1,4 +1,4 @@
-"""The action mask by ray casting (MODEL.md section 8): one ``rayTestBatch`` per call.
+"""The action mask by ray casting (docs/model.md section 8): one ``rayTestBatch`` per call.
 
 The rays are those of :meth:`pcnav.geometry.Footprint.rays_at`, parallel rays across
 the robot's footprint for each of the 8 headings (one ray per heading for the point

@@ -1,4 +1,4 @@
-"""Worlds: arena, wall segments, starts and goal (MODEL.md section 1)."""
+"""Worlds: arena, wall segments, starts and goal (docs/model.md section 1)."""
 
 from __future__ import annotations
 

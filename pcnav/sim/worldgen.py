@@ -1,4 +1,4 @@
-"""The maze generator (MODEL.md section 1): N walls of fixed length at random.
+"""The maze generator (docs/model.md section 1): N walls of fixed length at random.
 
 Walls are drawn one at a time, each with a uniformly random centre in the arena and a
 uniformly random orientation; a wall closer than ``wall_gap`` to an earlier wall or to
@@ -74,9 +74,9 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
                    wall_draws: int = WALL_DRAWS) -> World:
     """A valid world of ``n_walls`` random walls, the same for the same seed.
 
-    cfg: arena, starts, goal and wall recipe (None: MODEL.md's); footprint: the robot
-    the world must be valid for (None: pcnav's body robot, which also makes it valid
-    for the point robot). Raises WorldError when no valid layout turns up within
+    cfg: arena, starts, goal and wall recipe (None: the paper's, docs/model.md section 1);
+    footprint: the robot the world must be valid for (None: pcnav's body robot, which
+    also makes it valid for the point robot). Raises WorldError when no valid layout turns up within
     ``max_layouts`` layouts, or at once when the walls cannot fit in the arena.
     """
     cfg = cfg or WorldConfig()

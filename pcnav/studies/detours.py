@@ -1,4 +1,4 @@
-"""The path-matrix property (MODEL.md section 7, the paper's Fig. 4).
+"""The path-matrix property (docs/model.md section 7, the paper's Fig. 4).
 
 The robot walks two scripted paths in an open maze, each along the straight route
 from a start to the goal with one detour that begins and ends at the same point of
