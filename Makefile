@@ -1,5 +1,9 @@
 # pcnav: `make run` (short reproduction of the paper with figures), `make test`.
-PYTHON ?= python3.11
+# The first of python3.11, python3.10, python3 that runs and is >= 3.10 (PyBullet has
+# binary wheels for 3.10 and 3.11); override with make PYTHON=/path/to/python.
+PYTHON ?= $(firstword $(foreach p,python3.11 python3.10 python3,$(shell $(p) -c \
+	'import sys; print("yes" if sys.version_info >= (3, 10) else "")' 2>/dev/null | grep -q yes \
+	&& echo $(p))))
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
@@ -7,6 +11,9 @@ STAMP  := $(VENV)/.installed
 .PHONY: run test bench lint clean
 
 $(STAMP): pyproject.toml
+	@test -x $(PY) || test -n "$(PYTHON)" || { echo "pcnav needs Python >= 3.10 and none of"\
+	  "python3.11, python3.10, python3 is one: install Python 3.11 or 3.10 (e.g. with pyenv"\
+	  "or your system's packages), or name one: make PYTHON=/path/to/python3.11"; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'

@@ -11,13 +11,18 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import tomllib
+import sys
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from pcnav.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10: the same parser, as a package
+    import tomli as tomllib
 
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from pcnav.config import RobotConfig, WorldConfig
+from pcnav.config import RobotConfig, WorldConfig, tomllib
 from pcnav.errors import WorldError
 from pcnav.files import atomic_path
 from pcnav.geometry import Footprint, wall_distances, wall_edges
