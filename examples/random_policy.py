@@ -1,9 +1,14 @@
-"""A random policy that respects the action mask in pcnav/MazeNav-v0 (trains nothing)."""
+"""A random policy that respects the action mask in pcnav/MazeNav-v0 (trains nothing).
+
+Runs from any folder: the world file is found beside this example."""
+from pathlib import Path
+
 import gymnasium as gym
 
-import pcnav.envs  # noqa: F401  (registers pcnav/MazeNav-v0)
+import pcnav  # noqa: F401  (registers pcnav/MazeNav-v0)
 
-env = gym.make("pcnav/MazeNav-v0", world="worlds/M104.toml")
+world = Path(__file__).resolve().parents[1] / "worlds" / "M104.toml"
+env = gym.make("pcnav/MazeNav-v0", world=world)
 env.action_space.seed(0)
 obs, info = env.reset(seed=0, options={"start": 1})
 terminated = truncated = False

@@ -1,5 +1,9 @@
 """pcnav: place-cell actor-critic with path-matrix replay, on a PyBullet robot.
 
+From Python: ``pcnav.open_results(folder)`` reads a results folder of ``pcnav run``
+(:mod:`pcnav.experiment.results`); ``import pcnav`` registers the Gymnasium environment
+``pcnav/MazeNav-v0`` (:mod:`pcnav.envs`). Neither import is paid for until used.
+
 Layers (imports point one way, checked by tests/test_layers.py): the foundations
 (``config``, ``errors``, ``geometry``, ``files``); ``pcnav.core`` (learning, no
 PyBullet) and ``pcnav.sim`` (world, robot, sensing, planner; no learning) on them and
@@ -8,4 +12,16 @@ never on each other; ``pcnav.report`` (tables and figures); ``pcnav.experiment``
 ``pcnav.studies`` and, on top, the command line ``pcnav.cli``.
 """
 
+from pcnav.envs import register_on_import
+
 __version__ = "0.1.0"
+
+register_on_import()
+
+
+def __getattr__(name: str):
+    if name == "open_results":  # imported on first use: it pulls in numpy and sqlite
+        from pcnav.experiment.results import open_results
+
+        return open_results
+    raise AttributeError(f"module 'pcnav' has no attribute {name!r}")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import pcnav.envs  # noqa: F401  (registers the environment)
+import pcnav  # noqa: F401  (registers the environment)
 from pcnav.config import RobotConfig
 from pcnav.envs.maze_nav import EnvError, MazeNavEnv
 from pcnav.errors import PcnavError
@@ -216,17 +216,108 @@ def test_render_draws_the_top_view(make):
     assert plain.render() is None  # no render_mode, no picture
 
 
-def test_close_twice_is_fine_and_reset_after_close_is_an_error():
+def test_close_twice_is_fine_and_anything_after_close_is_an_error():
+    env = MazeNavEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    env.close()
+    env.close()
+    for call in (env.reset, lambda: env.step(1), env.render, env.action_masks):
+        with pytest.raises(EnvError, match=r"MazeNavEnv: \w+\(\) after close\(\)"):
+            call()
+
+
+@pytest.mark.parametrize("order", ["import pcnav; import gymnasium as gym",
+                                   "import gymnasium as gym; import pcnav"])
+def test_gym_make_works_after_import_pcnav_in_either_order(order):
+    code = (f"{order}\nimport sys\nenv = gym.make('pcnav/MazeNav-v0')\n"
+            "print(env.spec.max_episode_steps, type(env.unwrapped).__name__)")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["4000", "MazeNavEnv"]
+
+
+def test_import_pcnav_does_not_import_gymnasium():
+    code = "import sys, pcnav\nprint('gymnasium' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert done.stdout.strip() == "False", done.stderr
+
+
+def test_the_registration_sets_a_time_limit(make):
+    env = make(max_episode_steps=3)
+    assert env.spec.max_episode_steps == 3
+    env.reset(seed=0, options={"start": 1})
+    for k in range(1, 4):
+        *_, terminated, truncated, info = env.step(2)  # north, away from the goal
+        assert (terminated, truncated) == (False, k == 3)
+    assert info["actions"] == 3  # the TimeLimit truncated, the env's own cap is 4000
+
+
+def test_action_masks_is_the_info_mask_and_a_masked_policy_never_is_blocked(make):
+    """The protocol of sb3-contrib's MaskablePPO: through the wrappers of gym.make it
+    calls ``get_wrapper_attr("action_masks")()`` for an (n_actions,) 0/1 mask and only
+    takes actions where it is 1."""
+    env = make(world=str(M104))
+    rng = np.random.default_rng(0)
+    obs, info = env.reset(seed=0, options={"start": 1})
+    masks = env.get_wrapper_attr("action_masks")
+    assert masks()[0] == 0  # east is blocked at start 1
+    for _ in range(300):
+        mask = masks()
+        assert mask.shape == (env.action_space.n,) and mask.dtype == np.int8
+        np.testing.assert_array_equal(mask, info["action_mask"])
+        action = int(rng.choice(np.flatnonzero(mask)))
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert not info["blocked"]
+        if terminated or truncated:
+            obs, info = env.reset()
+
+
+@pytest.mark.parametrize("action", [True, False, np.bool_(True), 8, -1, 1.0, "1"])
+def test_an_action_that_is_not_an_integer_0_to_7_is_refused(action):
     env = MazeNavEnv()
+    env.reset(seed=0)
+    with pytest.raises(EnvError, match="must be an integer in 0..7"):
+        env.step(action)
     env.close()
-    env.close()
-    with pytest.raises(EnvError, match="after close"):
-        env.reset()
 
 
-def test_the_readme_example_runs():
-    done = subprocess.run([sys.executable, "examples/random_policy.py"], cwd=REPO,
-                          capture_output=True, text=True, timeout=120)
+def test_stepping_with_no_episode_running_is_an_error():
+    env = MazeNavEnv(max_actions=1)
+    with pytest.raises(EnvError, match="before the first reset"):
+        env.step(1)
+    env.reset(seed=0, options={"start": 1})
+    *_, truncated, _ = env.step(2)
+    assert truncated
+    with pytest.raises(EnvError, match="call reset"):
+        env.step(2)
+    env.reset(seed=0)
+    env.step(2)  # a new episode steps again
+    env.close()
+
+
+def _resident_mb() -> float:
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * 4096 / 1e6
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").is_file(), reason="reads /proc (Linux)")
+def test_resets_that_switch_worlds_keep_memory_flat():
+    env = MazeNavEnv(world=str(M104))
+    worlds = [str(M104), str(M204)]
+    for i in range(20):
+        env.reset(seed=i, options={"world": worlds[i % 2]})
+    before = _resident_mb()
+    for i in range(1000):  # reloading the walls each time grew this by ~16 MB
+        env.reset(seed=i, options={"world": worlds[i % 2]})
+    assert _resident_mb() - before < 2.0
+    env.close()
+
+
+def test_the_readme_example_runs_from_any_folder(tmp_path):
+    done = subprocess.run([sys.executable, str(REPO / "examples/random_policy.py")],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     actions, outcome, reward = done.stdout.strip().split(", ")
     assert outcome in ("goal reached", "capped")

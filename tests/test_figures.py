@@ -1,13 +1,16 @@
 """The sweep's figures: what each draws, read back from the axes."""
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from matplotlib.collections import LineCollection
 from test_report import _row
 
 from pcnav.report.figures import plot_extra_step_ratios, plot_trajectories
 from pcnav.report.tables import group_rows, paper_value, quartiles
+from pcnav.report.trajectories import plot_episode_grid
 from pcnav.sim.world import load_world
 
 M000 = load_world(Path(__file__).resolve().parents[1] / "worlds/M000.toml")
@@ -34,20 +37,49 @@ def test_fig6_draws_one_box_per_episode_and_budget_and_the_papers_medians():
     assert "3 trials per budget" in ax.get_title()
 
 
-def test_fig7_draws_each_episode_trajectory():
-    class Episode:
-        def __init__(self, k):
-            self.episode, self.actions, self.capped = k, 2, k == 4
-            self.true_xy = np.array([[0.0, 0.0], [0.08 * k, 0.0], [0.08 * k, 0.08]])
+def _episode(k, odometry_offset=0.0):
+    true_xy = np.array([[0.0, 0.0], [0.08 * k, 0.0], [0.08 * k, 0.08]])
+    return SimpleNamespace(episode=k, start=k, actions=2, optimal_actions=1, capped=k == 4,
+                           true_xy=true_xy, odometry_xy=true_xy + odometry_offset)
 
-    trial = type("Trial", (), {"episodes": [Episode(k) for k in (1, 2, 3, 4)],
-                               "budget": 1000, "trial": 7})()
-    fig, ax = plot_trajectories(trial, M000)
-    lines = [line for line in ax.get_lines() if line.get_label().startswith("ep ")]
-    assert [line.get_label() for line in lines][-1] == "ep 4: 2 actions (capped)"
-    for line, ep in zip(lines, trial.episodes, strict=True):
-        np.testing.assert_array_equal(line.get_xydata(), ep.true_xy)
-    assert ax.get_title() == "M000, RB = 1e3, trial 7"
+
+def test_fig7_draws_one_panel_per_episode_and_budget_coloured_by_time():
+    trials = [SimpleNamespace(episodes=[_episode(k) for k in (1, 2, 3, 4)], budget=b, trial=7)
+              for b in (0, 1000)]
+    optimal = [np.array([[0.0, 0.0], [0.1 * k, 0.1]]) for k in (1, 2, 3, 4)]
+    fig = plot_trajectories(trials, M000, optimal)
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("episode")]
+    assert len(panels) == 8  # 2 budgets x 4 episodes
+    for ax, ep in zip(panels, trials[0].episodes + trials[1].episodes, strict=True):
+        (path,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+        segments = np.array(path.get_segments())
+        np.testing.assert_allclose(segments[:, 0], ep.true_xy[:-1])
+        np.testing.assert_allclose(segments[:, 1], ep.true_xy[1:])
+        np.testing.assert_allclose(path.get_array(), [0.0, 1.0])  # time, start to end
+        dashed = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+        np.testing.assert_array_equal(dashed[0].get_xydata(), optimal[ep.start - 1])
+        assert f"{ep.actions} actions ({'capped' if ep.capped else 'goal'})" in ax.get_title()
+    assert panels[4].get_ylabel().startswith("RB = 1e3, trial 7")
+    colour_bars = [ax for ax in fig.axes if ax.get_ylabel().startswith("time")]
+    assert len(colour_bars) == 1  # one shared colour bar
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "odometry (what the learner saw)" not in legend  # kinematic: nothing to show
+
+
+def test_a_trajectory_panel_shows_the_odometry_when_it_differs():
+    fig = plot_episode_grid(M000, [[_episode(2, odometry_offset=0.05)]], [np.zeros((2, 2))] * 4)
+    (ax,) = [ax for ax in fig.axes if ax.get_title().startswith("episode")]
+    dotted = [line for line in ax.get_lines() if line.get_linestyle() == ":"]
+    np.testing.assert_allclose(dotted[0].get_xydata(), _episode(2).true_xy + 0.05)
+    assert "odometry (what the learner saw)" in [t.get_text() for t in fig.legends[0].get_texts()]
+
+
+def test_fig6_labels_the_linear_part_of_its_axis():
+    rows = [_row("M000", 0, t, e, 0.1 * t + e) for t in range(5) for e in (1, 2, 3, 4)]
+    fig, ax = plot_extra_step_ratios(rows, "M000")
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert labels[:5] == ["0", "0.5", "1", "1.5", "2"]
 
 
 def test_one_grouping_and_quartile_helper():

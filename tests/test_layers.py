@@ -23,9 +23,10 @@ ALLOWED = {
     "envs": {"foundations", "core", "sim", "report", "envs"},
     "studies": {"foundations", "core", "sim", "report", "experiment", "studies"},
     "cli": {"foundations", "core", "sim", "report", "experiment", "studies", "cli"},
-    "entry": {"cli"},
+    "entry": {"envs", "experiment", "cli"},
 }
-"""The layers each layer may import. ``entry``: ``pcnav/__init__`` and ``__main__``."""
+"""The layers each layer may import. ``entry``: ``pcnav/__init__`` (the Gymnasium
+registration, ``open_results``) and ``__main__``."""
 
 FORBIDDEN_EXTERNAL = {"core": {"pybullet", "pybullet_utils", "matplotlib", "gymnasium"},
                       "sim": {"matplotlib", "gymnasium"}}

@@ -10,6 +10,7 @@ from pcnav.report.tables import (
     summarize,
     summary_line,
     table1_markdown,
+    table_name,
     write_table1,
 )
 
@@ -76,6 +77,19 @@ def test_markdown_puts_ours_beside_the_papers():
     assert tiny.count("|") == 6  # empty cells for the missing budget, no paper value
     assert lines.index(tiny) < lines.index(row)
     assert len(lines) == 2 + 2 + 2  # header, rule, one row per world:start, blank, note
+
+
+def test_a_table_of_custom_worlds_is_named_after_the_experiment_without_a_paper_column(
+        tmp_path):
+    rows = [r for r in _rows() if r["world"] == "tiny"]
+    md = table1_markdown(summarize(rows))
+    assert md.splitlines()[0] == "| world:start | RB=0 median [Q1, Q3] |"
+    assert "paper" not in md
+    assert table_name(["tiny"], "my_experiment") == "my_experiment"
+    assert table_name(["M000", "open", "M204"], "my_experiment") == "table1"
+    assert table_name(["M000", "tiny"], "mixed") == "mixed"
+    md_path, csv_path = write_table1(rows, tmp_path, name="my_experiment")
+    assert (md_path.name, csv_path.name) == ("my_experiment.md", "my_experiment.csv")
 
 
 def test_write_table1_files(tmp_path):

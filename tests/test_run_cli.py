@@ -16,7 +16,8 @@ def test_a_run_writes_every_output_and_says_where(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(config), "--out", str(out), "--trials", "1", "--workers", "1"]) == 0
     captured = capsys.readouterr()
-    for name in ("results.sqlite", "episodes.csv", "table1.md", "table1.csv"):
+    # tiny is none of the paper's mazes: its table is named after the experiment
+    for name in ("results.sqlite", "episodes.csv", "tiny.md", "tiny.csv", "config.toml"):
         assert (out / name).is_file() and str(out / name) in captured.out
     summaries = [line for line in captured.out.splitlines() if line.startswith("tiny RB=")]
     assert [s.split(":")[0] for s in summaries] == ["tiny RB=0", "tiny RB=1e3"]
@@ -25,7 +26,7 @@ def test_a_run_writes_every_output_and_says_where(tmp_path, capsys):
     assert pngs == ["tiny_fig5_optimal_paths.png", "tiny_fig6_extra_step_ratio.png",
                     "tiny_fig7_trajectories.png", "tiny_path_matrix_value.png"]
     assert all((out / "figures" / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
-    with (out / "table1.csv").open() as handle:
+    with (out / "tiny.csv").open() as handle:
         table = list(csv.DictReader(handle))
     assert [(r["start"], r["budget"]) for r in table] == \
         [(s, b) for s in "1234" for b in ("0", "1000")]

@@ -54,7 +54,7 @@ def test_two_workers_and_dask_give_the_same_episodes(reference, tmp_path):
                       dashboard_address=None) as cluster:
         assert _run(config, tmp_path / "dask", "--scheduler", cluster.scheduler_address) == 0
     assert without_seconds(tmp_path / "dask" / "episodes.csv") == expected
-    assert (tmp_path / "dask" / "table1.csv").read_text() == (out / "table1.csv").read_text()
+    assert (tmp_path / "dask" / "tiny.csv").read_text() == (out / "tiny.csv").read_text()
 
 
 def test_a_sweep_killed_with_sigkill_resumes_to_the_same_results(reference, tmp_path):

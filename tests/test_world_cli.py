@@ -79,3 +79,24 @@ def test_check_reproduces_the_authors_numbers(maze, capsys):
     out = json.loads(capsys.readouterr().out)
     assert [s["min_actions"] for s in out["starts"]] == [32, 37, 23, 13]
     assert out["starts"][0]["xy"] == [1.0, -1.4]
+
+
+def test_check_and_plot_default_to_table_1s_robot_and_name_it(tmp_path, capsys):
+    from pcnav.config import load_config
+    from pcnav.experiment.trial import Session
+
+    repo = Path(__file__).resolve().parents[1]
+    world = str(repo / "worlds/M104.toml")
+    table1 = Session(load_config(repo / "experiments/table1.toml")).optimal_actions(world)
+    assert main(["world", "check", world, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "point"
+    assert [s["min_actions"] for s in out["starts"]] == table1  # episodes.csv's optimal_actions
+    assert main(["world", "check", world]) == 0
+    assert "robot point" in capsys.readouterr().out
+    assert main(["world", "plot", world, "--out", str(tmp_path / "w.png")]) == 0
+    assert capsys.readouterr().out.strip() == \
+        f"{tmp_path / 'w.png'}: M104, point robot, minimum actions " \
+        + ", ".join(map(str, table1))
+    assert main(["world", "check", world, "--robot", "body", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["robot"] == "body"

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import integer, number, parse_budget
+from pcnav.cli.options import described, integer, number, parse_budget
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("animate", help="animate a stored trial's episodes as a GIF",
-                                   description=__doc__.splitlines()[0])
+                                   **described(__doc__))
     parser.add_argument("folder", metavar="DIR", help="results folder of 'pcnav run'")
     parser.add_argument("--trial", required=True, help="trial index (0-based, as stored)")
     parser.add_argument("--out", required=True, metavar="FILE.gif", help="GIF file to write")

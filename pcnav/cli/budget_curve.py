@@ -10,17 +10,20 @@ protocol.trials; ``--tables-only`` runs nothing and tabulates what is stored.
 from __future__ import annotations
 
 import argparse
+import typing
 
-from pcnav.cli.options import add_variant_sweep_options, run_variant_sweep_command
+from pcnav.cli.options import add_variant_sweep_options, described, run_variant_sweep_command
+from pcnav.config import ReplayStrategy
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "budget-curve", help="compare the replay strategies over the replay budgets",
-        description=__doc__.splitlines()[0])
+        **described(__doc__))
     parser.add_argument("config", help="budget-curve config (TOML), e.g. "
                         "experiments/budget_curve.toml")
-    parser.add_argument("--strategy", action="append", metavar="S",
+    parser.add_argument("--strategy", action="append",
+                        metavar="{" + ",".join(typing.get_args(ReplayStrategy)) + "}",
                         help="replay strategy (repeatable; replaces [replay] strategies)")
     add_variant_sweep_options(parser, "strategy")
     parser.set_defaults(func=budget_curve)

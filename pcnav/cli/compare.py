@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import integer, parse_budget
+from pcnav.cli.options import described, integer, parse_budget
 from pcnav.errors import PcnavError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "compare", help="paired comparison of two results folders of the same trials",
-        description=__doc__.splitlines()[0])
+        **described(__doc__))
     parser.add_argument("baseline", metavar="BASELINE", help="results folder of 'pcnav run'")
     parser.add_argument("remedy", metavar="REMEDY", help="results folder of the same trials "
                         "under another config")

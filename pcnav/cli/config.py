@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import argparse
 
+from pcnav.cli.options import described
 from pcnav.config import load_config, to_toml
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("config", help="print every config key with its value "
-                                   "and meaning", description=__doc__.splitlines()[0])
+                                   "and meaning", **described(__doc__))
     parser.add_argument("config", nargs="?", help="experiment config (default: the defaults)")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         dest="overrides", help="override any config value (repeatable)")

@@ -9,6 +9,8 @@ import argparse
 import importlib
 import sys
 
+from pcnav import __version__
+from pcnav.cli.options import described
 from pcnav.errors import PcnavError
 
 COMMANDS = (
@@ -20,12 +22,15 @@ COMMANDS = (
     "pcnav.cli.budget_curve",
     "pcnav.cli.noise_sweep",
     "pcnav.cli.compare",
+    "pcnav.cli.plot",
+    "pcnav.cli.export",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pcnav", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="pcnav", **described(__doc__))
+    parser.add_argument("--version", action="version", version=f"pcnav {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:
         importlib.import_module(name).register(subparsers)

@@ -12,13 +12,18 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import add_variant_sweep_options, number, run_variant_sweep_command
+from pcnav.cli.options import (
+    add_variant_sweep_options,
+    described,
+    number,
+    run_variant_sweep_command,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "noise-sweep", help="learning against odometry noise (dynamic robot)",
-        description=__doc__.splitlines()[0])
+        **described(__doc__))
     parser.add_argument("config", help="noise-sweep config (TOML), e.g. "
                         "experiments/odometry_noise.toml")
     parser.add_argument("--level", action="append", metavar="P",

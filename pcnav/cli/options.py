@@ -10,10 +10,19 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from pathlib import Path
 
 from pcnav.config import load_config
 from pcnav.errors import PcnavError
+
+
+def described(doc: str) -> dict:
+    """``add_parser`` keywords for a command documented by its module docstring: the
+    whole docstring as its help's description, line breaks kept, reST markup removed."""
+    text = re.sub(r":\w+:`([^`]*)`", r"\1", doc)
+    text = re.sub(r"``([^`]*)``", r"\1", text)
+    return {"description": text.strip(), "formatter_class": argparse.RawDescriptionHelpFormatter}
 
 
 def integer(flag: str, text: str) -> int:

@@ -14,14 +14,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pcnav.cli.options import parse_budget, parse_workers, results_folder
+from pcnav.cli.options import described, parse_budget, parse_workers, results_folder
 from pcnav.config import load_config
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "run", help="run an experiment config (a resumable sweep of trials)",
-        description=__doc__.splitlines()[0])
+        **described(__doc__))
     parser.add_argument("config", help="experiment config (TOML)")
     parser.add_argument("--out", help="results folder (default: results/<config stem>); "
                         "rerunning into it skips the trials already stored")
@@ -33,7 +33,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--budget", action="append", metavar="B",
                         help="replay events between episodes, e.g. 16e6 (repeatable; "
                              "replaces protocol.budgets)")
-    parser.add_argument("--motion", help="kinematic or dynamic (robot.motion)")
+    parser.add_argument("--motion", metavar="{kinematic,dynamic}",
+                        help="how the robot moves (robot.motion)")
     parser.add_argument("--seed", help="experiment seed (protocol.seed)")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         dest="overrides", help="override any config value (repeatable)")

@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import integer, parse_budget
+from pcnav.cli.options import described, integer, parse_budget
 from pcnav.errors import PcnavError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "stuck", help="draw a capped episode of a stored trial and the greedy actions around "
-        "where it got stuck", description=__doc__.splitlines()[0])
+        "where it got stuck", **described(__doc__))
     parser.add_argument("folder", metavar="DIR", help="results folder of 'pcnav run'")
     parser.add_argument("--world", required=True, metavar="NAME", help="world name, e.g. M104")
     parser.add_argument("--budget", required=True, metavar="B", help="replay budget, e.g. 16e6")

@@ -7,6 +7,11 @@
   and the Euclidean shortest-path length (a lower bound).
 - ``plot FILE --out PNG [--robot ...] [--cells]``: walls, starts, goal, the optimal
   path from every start and, with ``--cells``, the place-cell centres (the paper's Fig. 5).
+
+Both use the paper's point robot by default, the robot of Table I (experiments/table1.toml),
+so their minimum actions are the ``optimal_actions`` of its episodes.csv; ``--robot body``
+gives pcnav's differential-drive body (experiments/table1_dynamic.toml). Every output
+names the robot it used.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import argparse
 import json
 from pathlib import Path
 
+from pcnav.cli.options import described
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig
 from pcnav.errors import PcnavError
 from pcnav.geometry import Footprint
@@ -22,10 +28,11 @@ from pcnav.geometry import Footprint
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("world", help="generate, check or plot a world file",
-                                   description=__doc__.splitlines()[0])
+                                   **described(__doc__))
     sub = parser.add_subparsers(dest="world_command", required=True)
 
-    gen = sub.add_parser("generate", help="write a random valid world (pcnav TOML)")
+    gen = sub.add_parser("generate", help="write a random valid world (pcnav TOML)",
+                         description="write a random valid world (pcnav TOML)")
     gen.add_argument("--walls", type=int, required=True, help="number of interior walls")
     gen.add_argument("--seed", type=int, required=True, help="random seed (same seed, same world)")
     gen.add_argument("--out", required=True, help="world file to write (.toml)")
@@ -34,10 +41,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     for name, helptext in (("check", "validate a world; print minimum actions per start"),
                            ("plot", "draw a world and its optimal paths to a PNG")):
-        p = sub.add_parser(name, help=helptext)
+        p = sub.add_parser(name, help=helptext, description=helptext)
         p.add_argument("file", help="world file: pcnav TOML or the authors' XML")
-        p.add_argument("--robot", choices=("point", "body"), default="body",
-                       help="'point': the paper's point robot; 'body' (default): pcnav's robot")
+        p.add_argument("--robot", choices=("point", "body"), default="point",
+                       help="'point' (default): the paper's point robot, as in Table I; "
+                            "'body': pcnav's differential-drive body")
         if name == "check":
             p.add_argument("--json", action="store_true", help="print one JSON object")
             p.set_defaults(func=check)
@@ -86,7 +94,7 @@ def check(args: argparse.Namespace) -> int:
 
     footprint, step = _robot(args)
     world = load_world(args.file, defaults=WorldConfig(), footprint=footprint, step=step)
-    summary = _summary(world, footprint, step)
+    summary = {"robot": args.robot, **_summary(world, footprint, step)}
     if args.json:
         print(json.dumps(summary))
         return 0
@@ -120,6 +128,6 @@ def plot(args: argparse.Namespace) -> int:
     fig, ax = plot_world(world, paths=paths, cells=cells)
     ax.set_title(f"{world.name}: optimal paths ({args.robot} robot)")
     save_figure(fig, out)
-    print(f"{out}: {world.name}, minimum actions "
+    print(f"{out}: {world.name}, {args.robot} robot, minimum actions "
           + ", ".join(str(len(p) - 1) for p in paths))
     return 0

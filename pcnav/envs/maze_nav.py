@@ -5,10 +5,12 @@ environment, kinematic or dynamic motion as ``robot.motion`` says) in a maze; th
 agent picks one of the 8 allocentric actions (action j: turn to heading j pi/4, drive
 0.08 m, stop) until it reaches the goal region or the step cap.
 
-- Actions: ``Discrete(8)``. ``info["action_mask"]`` is the (8,) int8 mask of the
-  actions that are free (1) or would hit a wall (0), the same ray-cast rule the
-  learner of ``pcnav run`` uses. An action the mask forbids is not executed: the robot
-  stays where it is, the step counts toward the cap, and ``info["blocked"]`` is True.
+- Actions: ``Discrete(8)``, an integer 0-7 (a bool is refused). ``info["action_mask"]``
+  is the (8,) int8 mask of the actions that are free (1) or would hit a wall (0), the
+  same ray-cast rule the learner of ``pcnav run`` uses; :meth:`MazeNavEnv.action_masks`
+  returns the same mask (the method sb3-contrib's MaskablePPO calls). An action the
+  mask forbids is not executed: the robot stays where it is, the step counts toward the
+  cap, and ``info["blocked"]`` is True.
 - Observation: the pose the robot reports, (x, y, heading) as a float32 Box (m, m,
   rad in [-pi, pi]; odometry in dynamic mode, clipped to the arena). With
   ``place_cells=True`` it is a Dict instead: ``"pose"`` that Box and ``"place_cells"``
@@ -17,11 +19,15 @@ agent picks one of the 8 allocentric actions (action j: turn to heading j pi/4, 
   ``gymnasium.wrappers.FlattenObservation`` turns it into one (3 + N,) Box.
 - Reward 1 on reaching the goal (the TRUE position within the goal radius), else 0.
   ``terminated`` at the goal; ``truncated`` after ``max_actions`` actions
-  (``protocol.max_actions``, 4000, by default).
+  (``protocol.max_actions``, 4000, by default; ``gym.make`` also wraps the environment
+  in a TimeLimit of 4000 steps, ``max_episode_steps=N`` to change it). Stepping an
+  episode that has ended, or before the first reset, raises :class:`EnvError`: call
+  ``reset()``. After ``close()``, ``reset``, ``step`` and ``render`` raise it too.
 - ``reset(seed=..., options={"start": k, "world": path})``: start k (1-based, the
   world's starts in order; default: one drawn from ``self.np_random``), heading 0;
   ``"world"`` swaps in another world file for this and later episodes (same arena,
   so the observation space holds; the place cells stay those of the first world).
+  Each world keeps its own simulator, so switching back and forth costs nothing.
 - ``render_mode="rgb_array"``: :meth:`render` returns the top view, (H, W, 3) uint8.
 
 Every random draw comes from the generator made at reset (``self.np_random``), the
@@ -83,7 +89,10 @@ class MazeNavEnv(gym.Env):
         self.cells = self._place_cells(self.world)
         self._with_cells = bool(place_cells)
         self._sim: Simulator | None = Simulator(self.world, cfg.robot)
+        self._simulators: dict[int, Simulator] = {id(self.world): self._sim}
         self._view = None
+        self._closed = False
+        self._ended = True  # no episode yet: step() needs a reset() first
 
         x0, x1, y0, y1 = self.world.arena
         pose = spaces.Box(low=np.array([x0, y0, -np.pi], dtype=np.float32),
@@ -122,15 +131,18 @@ class MazeNavEnv(gym.Env):
                                f"from this environment's {tuple(self.world.arena)}")
             self._worlds[key] = world
         if self._worlds[key] is not self.world:
+            # One simulator per world: reloading walls into one PyBullet client leaks
+            # memory (~16 kB per swap), and a world switch should not rebuild anything.
             self.world = self._worlds[key]
-            self._sim.load_world(self.world)
+            if id(self.world) not in self._simulators:
+                self._simulators[id(self.world)] = Simulator(self.world, self.cfg.robot)
+            self._sim = self._simulators[id(self.world)]
             self._view = None
 
     # ------------------------------------------------------------------ the API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._check_open("reset")
         super().reset(seed=seed)
-        if self._sim is None:
-            raise EnvError("MazeNavEnv: reset() after close()")
         options = dict(options or {})
         unknown = sorted(set(options) - {"start", "world"})
         if unknown:
@@ -151,11 +163,16 @@ class MazeNavEnv(gym.Env):
                      if self._sim.noisy else None)
         self._sim.reset(self.world.starts[self._start - 1], heading=0.0, rng=noise_rng)
         self._actions = 0
+        self._ended = False
         self._trail = [self._sim.true_pose()[:2]]
         return self._observation(), self._info()
 
     def step(self, action):
-        if not self.action_space.contains(action):
+        self._check_open("step")
+        if self._ended:
+            raise EnvError("MazeNavEnv: step() with no episode running (before the first "
+                           "reset, or after terminated or truncated): call reset()")
+        if isinstance(action, bool | np.bool_) or not self.action_space.contains(action):
             raise EnvError(f"action {action!r}: must be an integer in 0..7")
         action = int(action)
         free = self._sim.action_mask()
@@ -167,11 +184,19 @@ class MazeNavEnv(gym.Env):
             self._trail.append(true_pose[:2])
         reached = self.world.at_goal(true_pose[:2])
         truncated = not reached and self._actions >= self.max_actions
+        self._ended = reached or truncated
         info = self._info()
         info.update(contacts=int(contacts), blocked=blocked)
         return self._observation(), float(reached), reached, truncated, info
 
+    def action_masks(self) -> np.ndarray:
+        """(8,) int8: the actions free now, as ``info["action_mask"]`` (MaskablePPO's
+        protocol)."""
+        self._check_open("action_masks")
+        return self._sim.action_mask().astype(np.int8)
+
     def render(self):
+        self._check_open("render")
         if self.render_mode != "rgb_array":
             return None
         from pcnav.report.animation import TopView, robot_drawn_radius
@@ -184,12 +209,18 @@ class MazeNavEnv(gym.Env):
         return self._view.rgb()
 
     def close(self):
-        if self._sim is not None:
-            self._sim.close()
-            self._sim = None
+        for sim in self._simulators.values():
+            sim.close()
+        self._simulators.clear()
+        self._sim = None
         self._view = None
+        self._closed = True
 
     # ------------------------------------------------------------------ helpers
+    def _check_open(self, method: str) -> None:
+        if self._closed:
+            raise EnvError(f"MazeNavEnv: {method}() after close()")
+
     def _observation(self):
         pose = self._sim.pose()
         low, high = self._pose_space.low, self._pose_space.high
@@ -202,6 +233,6 @@ class MazeNavEnv(gym.Env):
         return {"pose": obs, "place_cells": activations}
 
     def _info(self) -> dict:
-        return {"action_mask": self._sim.action_mask().astype(np.int8),
+        return {"action_mask": self.action_masks(),
                 "true_pose": self._sim.true_pose().copy(), "start": self._start,
                 "actions": self._actions}

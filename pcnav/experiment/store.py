@@ -23,7 +23,7 @@ import hashlib
 import io
 import json
 import sqlite3
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -137,16 +137,29 @@ def _json_default(value: Any) -> Any:
 class ResultStore:
     """A results.sqlite file. Open it with :meth:`open`; use as a context manager."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, *, readonly: bool = False):
         self.path = Path(path)
+        if readonly and not self.path.is_file():
+            raise ResultsMismatchError(f"{path}: no such results database")
         # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
-        self._db = sqlite3.connect(self.path, isolation_level=None)
+        # Read-only: opened as an SQLite URI with mode=ro, so it never creates a file.
+        target = f"{self.path.resolve().as_uri()}?mode=ro" if readonly else self.path
+        self._db = sqlite3.connect(target, isolation_level=None, uri=readonly)
         try:
-            self._db.execute("PRAGMA synchronous = FULL")
-            self._db.executescript(_SCHEMA)
+            if readonly:
+                if self._meta("identity") is None:
+                    raise sqlite3.DatabaseError("no sweep identity")
+            else:
+                self._db.execute("PRAGMA synchronous = FULL")
+                self._db.executescript(_SCHEMA)
         except sqlite3.DatabaseError as err:
             self._db.close()
             raise ResultsMismatchError(f"{path}: not a results database ({err})") from None
+
+    @classmethod
+    def read(cls, path: str | Path) -> ResultStore:
+        """Open an existing store for reading; refuse a path that is not one."""
+        return cls(path, readonly=True)
 
     @classmethod
     def open(cls, path: str | Path, config: dict[str, Any]) -> ResultStore:
@@ -243,6 +256,18 @@ class ResultStore:
             rows.append(row)
         return rows
 
+    def episode_records(self, key: tuple[str, int, int] | None = None) -> Iterator[EpisodeRecord]:
+        """Every stored episode with its trajectories, ordered by world, budget, trial,
+        episode; only those of the trial ``key`` (world, budget, trial) when given."""
+        where, args = ("WHERE world = ? AND budget = ? AND trial = ? ", key) if key else ("", ())
+        for values in self._db.execute(
+                f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "
+                f"{where}ORDER BY world, budget, trial, episode", args):
+            row = dict(zip(EPISODE_COLUMNS, values[:-2], strict=True))
+            row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
+            yield EpisodeRecord(**row, true_xy=_from_blob(values[-2]),
+                                odometry_xy=_from_blob(values[-1]))
+
     def load_trial(self, world: str, budget: int, trial: int) -> TrialResult:
         """One stored trial as a ``TrialResult`` (trajectories and snapshot included)."""
         key = (world, int(budget), int(trial))
@@ -251,14 +276,7 @@ class ResultStore:
             "WHERE world = ? AND budget = ? AND trial = ?", key).fetchone()
         if head is None:
             raise KeyError(key)
-        episodes = []
-        for values in self._db.execute(
-                f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "
-                "WHERE world = ? AND budget = ? AND trial = ? ORDER BY episode", key):
-            row = dict(zip(EPISODE_COLUMNS, values[:-2], strict=True))
-            row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
-            episodes.append(EpisodeRecord(**row, true_xy=_from_blob(values[-2]),
-                                          odometry_xy=_from_blob(values[-1])))
+        episodes = list(self.episode_records(key))
         replays = [json.loads(s) for (s,) in self._db.execute(
             "SELECT stats FROM replays WHERE world = ? AND budget = ? AND trial = ? "
             "ORDER BY phase", key)]
@@ -329,7 +347,7 @@ def open_stored_trial(folder: str | Path, trial: int, world: str | None = None,
         raise StoredTrialError(f"{folder}: no such results folder")
     if not store_path.is_file():
         raise StoredTrialError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
-    with ResultStore(store_path) as store:
+    with ResultStore.read(store_path) as store:
         keys = store.stored_keys()
         if not keys:
             raise StoredTrialError(f"{store_path}: holds no trials yet")

@@ -22,14 +22,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from tqdm import tqdm
-
-from pcnav.config import Config, from_dict
+from pcnav.config import Config, from_dict, write_config
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.experiment.records import write_episodes_csv
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session, TrialResult
-from pcnav.report.tables import summary_line, write_table1
+from pcnav.report.progress import advance, progress_bar
+from pcnav.report.tables import summary_line, table_name, write_table1
 
 START_METHOD = "spawn"
 """Worker processes start fresh: forking a parent that holds PyBullet clients or numba
@@ -218,6 +217,7 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
         with ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
             for path in cfg.protocol.worlds:
                 store.check_world(session.world(path), path)
+            write_config(cfg, out_dir)
             stored = store.stored_keys()
             todo = [s for s in specs if s.key not in stored]
             left: dict[tuple[str, int], int] = {}
@@ -229,19 +229,22 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             print(f"{len(todo)} of {len(specs)} trials to run on {backend.describe()}; "
                   f"results in {out_dir}", file=stdout, flush=True)
             config = cfg.to_dict()
-            with tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial",
-                      file=sys.stderr, disable=not progress, dynamic_ncols=True) as bar:
+            with progress_bar(len(specs), "trial", initial=len(specs) - len(todo),
+                              enabled=progress) as bar, \
+                    _TrialsInFlight(bar, backend.workers, len(todo)) as in_flight:
                 for result in backend.run(todo):
                     store.add_trial(result, config)
-                    bar.update(1)
                     group = (result.world, result.budget)
                     left[group] -= 1
                     if left[group] == 0:
                         bar.write(_group_line(store, specs, *group), file=stdout)
+                    in_flight.finished()
             rows = store.episode_rows(s.key for s in specs)
             names = [session.world(p).name for p in cfg.protocol.worlds]
             episodes_csv = write_episodes_csv(rows, out_dir / "episodes.csv")
-            table_md, table_csv = write_table1(rows, out_dir, names)
+            experiment = Path(source).stem if Path(source).is_file() else out_dir.name
+            table_md, table_csv = write_table1(rows, out_dir, names,
+                                               table_name(names, experiment))
             pngs = []
             if figures:
                 from pcnav.report.figures import write_figures  # matplotlib only when asked for
@@ -251,11 +254,49 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
         session.close()
     outputs = SweepOutputs(out_dir, out_dir / "results.sqlite", episodes_csv, table_md,
                            table_csv, pngs, ran=len(todo), stored=len(specs) - len(todo))
-    print(f"results: {outputs.database}\nepisodes: {episodes_csv}\n"
+    print(f"results: {outputs.database}\nconfig: {out_dir / 'config.toml'}\n"
+          f"episodes: {episodes_csv}\n"
           f"tables: {table_md}, {table_csv}", file=stdout)
     if pngs:
         print(f"figures: {out_dir / 'figures'} ({len(pngs)} PNG)", file=stdout)
     return outputs
+
+
+class _TrialsInFlight:
+    """Keeps a sweep's progress bar moving between finished trials: it shows how many
+    trials are running and is redrawn every ``interval`` s (elapsed time)."""
+
+    def __init__(self, bar: Any, workers: int, todo: int, interval: float = 1.0):
+        self.bar, self.workers, self.left, self.interval = bar, workers, todo, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._tick, daemon=True)
+
+    def __enter__(self) -> _TrialsInFlight:
+        self._show()
+        if not self.bar.disable and self.left:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+    def _show(self, refresh: bool = True) -> None:
+        running = min(self.workers, self.left)
+        self.bar.set_postfix_str(f"{running} running" if running else "", refresh=refresh)
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.interval):
+            self.bar.refresh()
+
+    def finished(self) -> None:
+        """One more trial is done."""
+        self.left -= 1
+        if not self.left:
+            self._stop.set()
+        self._show(refresh=False)
+        advance(self.bar)
 
 
 def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budget: int) -> str:

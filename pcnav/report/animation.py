@@ -29,6 +29,7 @@ from pcnav.errors import PcnavError
 from pcnav.files import atomic_path
 from pcnav.geometry import HEADINGS
 from pcnav.report.plots import PATH_COLORS, plot_world
+from pcnav.report.progress import advance, progress_bar
 from pcnav.report.tables import format_budget
 
 POINT_ROBOT_DRAWN_RADIUS = 0.04
@@ -167,11 +168,12 @@ def _field_for(episode: int, snapshot: dict) -> tuple[np.ndarray | None, np.ndar
 
 
 def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
-                  frames_per_episode: int = 100, dpi: int = 80) -> int:
+                  frames_per_episode: int = 100, dpi: int = 80, progress: bool = False) -> int:
     """Write the GIF of a trial's episodes to ``out``; returns the number of frames.
 
     Frames: for each episode, :func:`frame_indices` of its true trajectory. The file
-    appears whole or not at all (written beside ``out``, then renamed).
+    appears whole or not at all (written beside ``out``, then renamed). ``progress``:
+    a progress bar of the frames on stderr.
     """
     out = Path(out)
     if out.suffix.lower() != ".gif":
@@ -186,7 +188,8 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
     snapshot = result.snapshot
     name = f"{result.world} RB={format_budget(result.budget)} trial {result.trial}"
     frames = 0
-    with atomic_path(out) as tmp:
+    bar = progress_bar(sum(len(shown) for shown in plan), "frame", enabled=progress)
+    with bar, atomic_path(out) as tmp:
         writer = PillowWriter(fps=fps)
         with writer.saving(view.fig, tmp, dpi):
             for ep, shown in zip(result.episodes, plan, strict=True):
@@ -205,4 +208,5 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
                         view.freeze_layout()
                     writer.grab_frame()
                     frames += 1
+                    advance(bar)
     return frames

@@ -2,7 +2,8 @@
 
 - Fig. 5: each world with its optimal paths (A* of the planner) from starts 1-4.
 - Fig. 6: box plots of the extra step ratio per episode and replay budget.
-- Fig. 7: the trajectories of one trial per budget.
+- Fig. 7: the episodes of the first trial of each budget, one panel per episode
+  (:mod:`pcnav.report.trajectories`).
 - The path matrix's strongest connection per cell and the value map after episode 1
   (and the replay phase that follows it).
 
@@ -20,11 +21,17 @@ from typing import Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FixedLocator, FuncFormatter
 
-from pcnav.report.plots import PATH_COLORS, new_axes, plot_world, save_figure
+from pcnav.report.plots import new_axes, plot_world, save_figure
 from pcnav.report.tables import PAPER_ALIASES, format_budget, paper_value
+from pcnav.report.trajectories import plot_episode_grid
 
 BUDGET_COLORS = ("tab:gray", "tab:blue", "tab:orange", "tab:green", "tab:purple")
+
+RATIO_LINEAR_UP_TO = 2.0
+"""Fig. 6's y axis is linear over [0, 2] and logarithmic above."""
+RATIO_TICKS = (0, 0.5, 1, 1.5, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
 
 def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None = None,
@@ -59,14 +66,20 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
             with_paper = True
     if with_paper:
         ax.plot([], [], "kx", markersize=8, markeredgewidth=2, label="paper's median")
-    ax.set_yscale("symlog", linthresh=1.0, linscale=0.6)
+    # Linear over [0, 2], where every median after replay lies, logarithmic above.
+    ax.set_yscale("symlog", linthresh=RATIO_LINEAR_UP_TO, linscale=1.6)
     ax.set_ylim(bottom=0)
+    top = ax.get_ylim()[1]
+    ax.yaxis.set_major_locator(FixedLocator([v for v in RATIO_TICKS if v <= top]))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_locator(FixedLocator(np.arange(0.25, RATIO_LINEAR_UP_TO, 0.5)))
     ax.set_xticks(episodes, [f"episode {e}\n(start {e})" for e in episodes])
     ax.set_ylabel("extra step ratio  A/M - 1")
     trials = len({(r["budget"], r["trial"]) for r in rows}) // max(len(budgets), 1)
     name = f"{world} ({PAPER_ALIASES[world]})" if world in PAPER_ALIASES else world
     ax.set_title(f"{name}: extra step ratio per episode, {trials} trials per budget")
     ax.grid(axis="y", alpha=0.3)
+    ax.grid(axis="y", which="minor", alpha=0.12)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)  # clear of fliers
     return fig, ax
 
@@ -80,19 +93,13 @@ def plot_optimal_paths(world, paths: Sequence[np.ndarray], fig: Figure | None = 
     return fig, ax
 
 
-def plot_trajectories(trial: Any, world, fig: Figure | None = None,
-                      ax: Any = None) -> tuple[Figure, Any]:
-    """Fig. 7: the true trajectories of the four episodes of one ``TrialResult``."""
-    fig, ax = new_axes(fig, ax)
-    plot_world(world, fig=fig, ax=ax)
-    for k, ep in enumerate(trial.episodes):
-        ax.plot(ep.true_xy[:, 0], ep.true_xy[:, 1], "-", color=PATH_COLORS[k % 4],
-                linewidth=1.0, alpha=0.8,
-                label=f"ep {ep.episode}: {ep.actions} actions{' (capped)' if ep.capped else ''}")
-    ax.set_title(f"{world.name}, RB = {format_budget(trial.budget)}, trial {trial.trial}")
-    ax.legend(loc="upper center", fontsize=7, ncols=2, bbox_to_anchor=(0.5, -0.11),
-              frameon=False)
-    return fig, ax
+def plot_trajectories(trials: Sequence[Any], world, optimal: Sequence[np.ndarray]) -> Figure:
+    """Fig. 7: the episodes of each ``TrialResult`` in ``trials``, one row per trial and
+    one panel per episode; ``optimal``: the optimal path from each start."""
+    return plot_episode_grid(
+        world, [t.episodes for t in trials], optimal,
+        row_labels=[f"RB = {format_budget(t.budget)}, trial {t.trial}" for t in trials],
+        title=f"{world.name}: the episodes of one trial per replay budget")
 
 
 def plot_strongest_connections(world, centres: np.ndarray, snapshot: dict,
@@ -161,11 +168,8 @@ def write_figures(store: Any, session: Any, specs: Sequence[Any],
              f"{world.name}_fig6_extra_step_ratio.png")
 
         trials = [store.load_trial(world.name, b, first[b]) for b in budgets]
-        fig = Figure(figsize=(4.0 * len(budgets), 5.2), layout="constrained")
-        FigureCanvasAgg(fig)
-        for trial, ax in zip(trials, np.atleast_1d(fig.subplots(1, len(budgets))), strict=True):
-            plot_trajectories(trial, world, fig=fig, ax=ax)
-        save(fig, f"{world.name}_fig7_trajectories.png")
+        save(plot_trajectories(trials, world, session.optimal_paths(world_path)),
+             f"{world.name}_fig7_trajectories.png")
 
         centres = session.cells(world_path).centres
         fig = Figure(figsize=(8.5, 4.6 * len(budgets)), layout="constrained")

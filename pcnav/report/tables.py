@@ -96,30 +96,35 @@ def format_budget(budget: int) -> str:
 
 
 def table1_markdown(summaries: Sequence[dict]) -> str:
-    """Table I as markdown: a row per world:start, per budget ours (median, IQR) and the
-    paper's."""
+    """Table I as markdown: a row per world:start, per budget ours (median, IQR) and,
+    for a budget where the paper reports a value for some row, the paper's."""
     budgets = sorted({s["budget"] for s in summaries})
+    with_paper = {s["budget"] for s in summaries if s["paper"] is not None}
     cells = {(s["world"], s["start"], s["budget"]): s for s in summaries}
     rows = _ordered({(s["world"], s["start"]) for s in summaries},
                     [(s["world"], s["start"]) for s in summaries])
     header = ["world:start"]
     for b in budgets:
-        header += [f"RB={format_budget(b)} median [Q1, Q3]", f"RB={format_budget(b)} paper"]
+        header.append(f"RB={format_budget(b)} median [Q1, Q3]")
+        if b in with_paper:
+            header.append(f"RB={format_budget(b)} paper")
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for world, start in rows:
         line = [f"{world}:{start}"]
         for b in budgets:
             s = cells.get((world, start, b))
             if s is None:
-                line += ["", ""]
+                line += [""] * (1 + (b in with_paper))
                 continue
             capped = f", {s['capped']} capped" if s["capped"] else ""
             line.append(f"{s['median']:.3f} [{s['q1']:.3f}, {s['q3']:.3f}] "
                         f"(n={s['trials']}{capped})")
-            line.append("" if s["paper"] is None else f"{s['paper']:.3f}")
+            if b in with_paper:
+                line.append("" if s["paper"] is None else f"{s['paper']:.3f}")
         lines.append("| " + " | ".join(line) + " |")
     note = ("Median extra step ratio A/M - 1 over trials, with its interquartile range; "
-            "RB = replay events between two episodes; 'paper': Table I of Hamilton et al.")
+            "RB = replay events between two episodes")
+    note += "; 'paper': Table I of Hamilton et al." if with_paper else "."
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
@@ -135,12 +140,20 @@ def write_rows(rows: Sequence[dict], columns: Sequence[str], csv_path: Path, md_
         tmp.write_text(markdown, encoding="utf-8")
 
 
+def table_name(worlds: Iterable[str], experiment: str) -> str:
+    """``table1`` when every world is one of the paper's mazes (the table is then the
+    paper's Table I), else the experiment's name."""
+    paper = all(PAPER_ALIASES.get(w, w) in PAPER_TABLE1 for w in worlds)
+    return "table1" if paper else experiment
+
+
 def write_table1(rows: Iterable[dict], out_dir: str | Path,
-                 worlds: Sequence[str] | None = None) -> tuple[Path, Path]:
-    """Write table1.md and table1.csv into ``out_dir``; returns both paths."""
+                 worlds: Sequence[str] | None = None, name: str = "table1") -> tuple[Path, Path]:
+    """Write NAME.md and NAME.csv (the Table I layout) into ``out_dir``; returns both
+    paths."""
     out_dir = Path(out_dir)
     summaries = summarize(rows, worlds)
-    md_path, csv_path = out_dir / "table1.md", out_dir / "table1.csv"
+    md_path, csv_path = out_dir / f"{name}.md", out_dir / f"{name}.csv"
     write_rows(summaries, TABLE_COLUMNS, csv_path, md_path, table1_markdown(summaries))
     return md_path, csv_path
 

@@ -61,7 +61,7 @@ def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
         database = Path(out_dir) / strategy / "results.sqlite"
         if not database.is_file():
             continue
-        store = ResultStore(database)
+        store = ResultStore.read(database)
         try:
             episodes = [r for r in store.episode_rows() if r["episode"] >= 2]
         finally:

@@ -89,7 +89,7 @@ def stored_rows(folder: str | Path) -> list[dict]:
     path = Path(folder) / "results.sqlite"
     if not path.is_file():
         raise PcnavError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
-    with ResultStore(path) as store:
+    with ResultStore.read(path) as store:
         return store.episode_rows()
 
 

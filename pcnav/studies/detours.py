@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from pcnav.config import Config
+from pcnav.config import Config, write_config
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
@@ -157,8 +157,9 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
         raise ConfigError(f"detours.start: {world.name} has starts 1-{len(world.starts)}, "
                           f"not {cfg.detours.start}")
     cells = PlaceCells.for_world(cfg.place_cells, world)
-    results = run_detours(cfg, world, cells)
     (out / "figures").mkdir(parents=True, exist_ok=True)
+    write_config(cfg, out)
+    results = run_detours(cfg, world, cells)
     fig = Figure(figsize=(4.4 * len(results), 6))
     FigureCanvasAgg(fig)
     for ax, result in zip(fig.subplots(1, len(results), squeeze=False)[0], results, strict=True):

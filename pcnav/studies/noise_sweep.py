@@ -77,7 +77,7 @@ def noise_rows(out_dir: str | Path, levels: list[float]) -> list[dict]:
         database = Path(out_dir) / level_name(level) / "results.sqlite"
         if not database.is_file():
             continue
-        with ResultStore(database) as store:
+        with ResultStore.read(database) as store:
             episodes = [e for world, budget, trial in sorted(store.stored_keys())
                         for e in store.load_trial(world, budget, trial).episodes]
         for (world, budget), group in group_rows(episodes, lambda e: (e.world, e.budget)).items():

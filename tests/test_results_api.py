@@ -1,0 +1,143 @@
+"""Results from outside the sweep: the run folder's config.toml, pcnav.open_results,
+``pcnav export`` (trajectories.csv) and ``pcnav plot trajectory``."""
+
+import csv
+import sqlite3
+
+import numpy as np
+import pytest
+from sweep_helpers import stored_tiny_run, write_tiny_experiment
+
+import pcnav
+from pcnav.cli.main import main
+from pcnav.config import load_config, to_toml
+from pcnav.experiment.records import EPISODE_COLUMNS
+from pcnav.experiment.results import TRAJECTORY_COLUMNS, ResultsError
+from pcnav.experiment.store import ResultsMismatchError, ResultStore
+from pcnav.experiment.trial import Session
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """One stored tiny run: 2 trials per budget (0 and 1e3), 16 episodes."""
+    return stored_tiny_run(tmp_path_factory.mktemp("run"), "--trials", "2")
+
+
+def test_the_run_folder_holds_the_resolved_config_before_the_first_trial(tmp_path,
+                                                                          monkeypatch):
+    config = write_tiny_experiment(tmp_path)
+    out = tmp_path / "out"
+    seen = []
+    run_trial = Session.run_trial
+
+    def checking(self, *args):
+        seen.append((out / "config.toml").is_file())
+        return run_trial(self, *args)
+
+    monkeypatch.setattr(Session, "run_trial", checking)
+    flags = ["--trials", "1", "--budget", "0", "--seed", "7"]
+    assert main(["run", str(config), "--out", str(out), "--workers", "1", "--no-figures",
+                 "--no-progress", *flags]) == 0
+    assert seen == [True]
+    expected = load_config(config, ["protocol.trials=1", ("protocol", "budgets", [0]),
+                                    "protocol.seed=7"])
+    written = (out / "config.toml").read_text()
+    assert written == to_toml(expected)  # what `pcnav config` prints for the same run
+    assert load_config(out / "config.toml") == expected  # a config that reruns the sweep
+
+
+def test_open_results_gives_episode_records_and_trajectory_arrays(results):
+    with pcnav.open_results(results) as opened:
+        episodes = opened.episodes()
+        assert len(episodes) == 16 and list(episodes[0]) == list(EPISODE_COLUMNS)
+        assert opened.trials() == [("tiny", b, t) for b in (0, 1000) for t in (0, 1)]
+        row = next(e for e in episodes if (e["budget"], e["trial"], e["episode"]) == (1000, 1, 3))
+        ep = opened.trajectory("tiny", 1000, 1, 3)
+        assert ep.true_xy.shape == ep.odometry_xy.shape == (row["actions"] + 1, 2)
+        assert (ep.actions, ep.start) == (row["actions"], row["start"])
+        with ResultStore.read(results / "results.sqlite") as store:
+            stored = store.load_trial("tiny", 1000, 1).episodes[2]
+        np.testing.assert_array_equal(ep.true_xy, stored.true_xy)
+        assert opened.config("tiny", 0, 0).protocol.max_actions == 60
+        with pytest.raises(ResultsError, match="no episode 5 of tiny RB=1e3 trial 1"):
+            opened.trajectory("tiny", 1000, 1, 5)
+
+
+def test_open_results_refuses_what_is_not_a_results_folder_and_writes_nothing(tmp_path):
+    with pytest.raises(ResultsError, match="no such results folder"):
+        pcnav.open_results(tmp_path / "typo")
+    with pytest.raises(ResultsError, match="not a results folder"):
+        pcnav.open_results(tmp_path)
+    assert list(tmp_path.iterdir()) == []  # no results.sqlite made on the way
+    (tmp_path / "results.sqlite").write_text("not a database")
+    with pytest.raises(ResultsError, match="not a results database"):
+        pcnav.open_results(tmp_path)
+    other = tmp_path / "other"
+    other.mkdir()
+    sqlite3.connect(other / "results.sqlite").close()  # an SQLite file, but no sweep in it
+    with pytest.raises(ResultsError, match="not a results database"):
+        pcnav.open_results(other)
+
+
+def test_a_store_opened_for_reading_is_never_created(tmp_path):
+    with pytest.raises(ResultsMismatchError, match="no such results database"):
+        ResultStore.read(tmp_path / "typo.sqlite")
+    assert not (tmp_path / "typo.sqlite").exists()
+
+
+def test_export_writes_one_row_per_position_equal_to_the_stored_trajectories(results,
+                                                                              tmp_path, capsys):
+    out = tmp_path / "export"
+    assert main(["export", str(results), "--out", str(out)]) == 0
+    assert "(16 episodes)" in capsys.readouterr().out
+    with (out / "trajectories.csv").open(newline="") as handle:
+        reader = csv.reader(handle)
+        assert tuple(next(reader)) == TRAJECTORY_COLUMNS
+        rows = list(reader)
+    with pcnav.open_results(results) as opened:
+        episodes = list(opened.trajectories())
+    assert len(rows) == sum(ep.actions + 1 for ep in episodes)
+    at = 0
+    for ep in episodes:
+        mine = rows[at:at + ep.actions + 1]
+        at += ep.actions + 1
+        assert {tuple(r[:4]) for r in mine} == {(ep.world, str(ep.budget), str(ep.trial),
+                                                 str(ep.episode))}
+        assert [int(r[4]) for r in mine] == list(range(ep.actions + 1))
+        values = np.array([[float(v) for v in r[5:]] for r in mine])
+        np.testing.assert_array_equal(values[:, :2], ep.true_xy)  # repr: exact round trip
+        np.testing.assert_array_equal(values[:, 2:], ep.odometry_xy)
+
+
+def test_export_refuses_a_folder_without_results_and_writes_nothing(tmp_path, capsys):
+    assert main(["export", str(tmp_path / "typo"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"pcnav: error: {tmp_path / 'typo'}: no such results folder"
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name, magic", [("t.png", b"\x89PNG"), ("t.svg", b"<?xml"),
+                                         ("t.pdf", b"%PDF")])
+def test_plot_trajectory_writes_the_format_of_its_extension(results, tmp_path, capsys, name,
+                                                            magic):
+    out = tmp_path / name
+    assert main(["plot", "trajectory", str(results), "--budget", "1e3", "--trial", "1",
+                 "--episode", "2", "--episode", "4", "--out", str(out)]) == 0
+    assert out.read_bytes().startswith(magic)
+    assert capsys.readouterr().out.strip() == \
+        f"trajectory: {out} (tiny RB=1e3 trial 1, episodes 2, 4)"
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--trial", "1", "--out", "t.gif"], "--out t.gif: must end in .png, .svg, .pdf"),
+    (["--trial", "1", "--out", "t.png"], "the results hold 2 budgets (0, 1000): choose one "
+                                         "with --budget"),
+    (["--trial", "1", "--budget", "0", "--episode", "5", "--out", "t.png"],
+     "--episode 5: the trial has episodes 1-4"),
+])
+def test_plot_trajectory_bad_input_is_one_line_and_writes_nothing(results, tmp_path, capsys,
+                                                                  monkeypatch, flags, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(["plot", "trajectory", str(results), *flags]) == 2
+    assert capsys.readouterr().err.strip() == f"pcnav: error: {message}"
+    assert list(tmp_path.iterdir()) == []
