@@ -27,8 +27,9 @@ def test_the_gif_has_one_frame_per_shown_position_of_each_episode(results, tmp_p
                  "--frames-per-episode", "6", "--fps", "5"]) == 0
     actions = stored_actions(results, 1000)
     expected = sum(min(a + 1, 6) for a in actions)
-    assert capsys.readouterr().out.strip() == \
-        f"animation: {gif} ({expected} frames, {expected / 5:.1f} s)"
+    captured = capsys.readouterr()
+    assert captured.out.strip() == f"animation: {gif} ({expected} frames, {expected / 5:.1f} s)"
+    assert captured.err.count("100%") == 1 and f"{expected}/{expected}" in captured.err
     with Image.open(gif) as image:
         assert image.format == "GIF" and image.n_frames == expected
         assert image.info["duration"] == 200

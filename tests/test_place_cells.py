@@ -119,7 +119,7 @@ def test_missing_csv_and_bad_alpha(tmp_path):
         PlaceCells.uniform(PlaceCellConfig(alpha=0.0), ARENA)
 
 
-@pytest.mark.skipif(not (SCS / "u16_20.csv").exists(), reason="reference data absent")
+@pytest.mark.skipif(not (SCS / "u16_20.csv").exists(), reason="../shared/reference/scs not present")
 def test_authors_layout_is_the_uniform_grid(uniform):
     cells = PlaceCells.from_csv(SCS / "u16_20.csv", 0.001)
     np.testing.assert_allclose(cells.centres, uniform.centres, atol=1e-12)

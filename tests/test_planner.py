@@ -131,7 +131,7 @@ def test_euclidean_is_a_lower_bound_on_the_lattice_path(seed):
             assert euclidean_shortest(w, s, fp) <= min_actions(w, s, fp) * 0.08 + 1e-9
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="needs ../shared/reference/scs")
+@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
 @pytest.mark.parametrize("maze", ["open", "M104", "M204", "M100", "M200"])
 @pytest.mark.parametrize("thickness", [0.0, 0.01])
 def test_the_authors_minimum_actions(maze, thickness):

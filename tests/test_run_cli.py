@@ -21,7 +21,8 @@ def test_a_run_writes_every_output_and_says_where(tmp_path, capsys):
         assert (out / name).is_file() and str(out / name) in captured.out
     summaries = [line for line in captured.out.splitlines() if line.startswith("tiny RB=")]
     assert [s.split(":")[0] for s in summaries] == ["tiny RB=0", "tiny RB=1e3"]
-    assert "trial" in captured.err  # the progress bar
+    assert "1 running" in captured.err  # the progress bar counts the trials in flight
+    assert captured.err.count("100%") == 1  # and draws its last line once
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert pngs == ["tiny_fig5_optimal_paths.png", "tiny_fig6_extra_step_ratio.png",
                     "tiny_fig7_trajectories.png", "tiny_path_matrix_value.png"]

@@ -135,7 +135,7 @@ def test_body_clearance_is_stricter_than_the_point_robot(tmp_path):
         load_world(write(tmp_path, text))
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="needs ../shared/reference/scs")
+@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
 @pytest.mark.parametrize("maze", ["open", "M104", "M204", "M100", "M200"])
 @pytest.mark.parametrize("shape", ["point", "body"])
 def test_the_authors_mazes_load_for_both_robots(maze, shape):

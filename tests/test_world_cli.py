@@ -72,7 +72,7 @@ def test_plot_world_composes_on_given_axes():
     assert (f2, a2) == (fig, ax) and a2.get_xlim()[0] < -1.1
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="needs ../shared/reference/scs")
+@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
 @pytest.mark.parametrize("maze", ["open", "M104", "M204"])
 def test_check_reproduces_the_authors_numbers(maze, capsys):
     assert main(["world", "check", str(REF / f"{maze}.xml"), "--robot", "point", "--json"]) == 0

@@ -28,6 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--frames-per-episode", default="100", metavar="N",
                         help="frame cap per episode; longer episodes are subsampled "
                              "evenly (default 100)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=animate)
 
 
@@ -41,6 +42,6 @@ def animate(args: argparse.Namespace) -> int:
     budget = None if args.budget is None else parse_budget(args.budget)
     stored = open_stored_trial(args.folder, trial, world=args.world, budget=budget)
     frames = animate_trial(TrialAnimation.of(stored), args.out, fps=fps,
-                           frames_per_episode=cap)
+                           frames_per_episode=cap, progress=not args.no_progress)
     print(f"animation: {args.out} ({frames} frames, {frames / fps:.1f} s)")
     return 0
