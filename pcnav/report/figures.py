@@ -74,7 +74,7 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_locator(FixedLocator(np.arange(0.25, RATIO_LINEAR_UP_TO, 0.5)))
     ax.set_xticks(episodes, [f"episode {e}\n(start {e})" for e in episodes])
-    ax.set_ylabel("extra step ratio  A/M - 1")
+    ax.set_ylabel("extra step ratio  A/M - 1\n(linear up to 2, logarithmic above)")
     trials = len({(r["budget"], r["trial"]) for r in rows}) // max(len(budgets), 1)
     name = f"{world} ({PAPER_ALIASES[world]})" if world in PAPER_ALIASES else world
     ax.set_title(f"{name}: extra step ratio per episode, {trials} trials per budget")
@@ -172,7 +172,8 @@ def write_figures(store: Any, session: Any, specs: Sequence[Any],
              f"{world.name}_fig7_trajectories.png")
 
         centres = session.cells(world_path).centres
-        fig = Figure(figsize=(8.5, 4.6 * len(budgets)), layout="constrained")
+        fig = Figure(figsize=(9.0, 4.8 * len(budgets)), layout="constrained")
+        fig.get_layout_engine().set(w_pad=0.08, wspace=0.06)
         FigureCanvasAgg(fig)
         grid = np.atleast_2d(fig.subplots(len(budgets), 2))
         for trial, (ax_c, ax_v) in zip(trials, grid, strict=True):
@@ -182,5 +183,6 @@ def write_figures(store: Any, session: Any, specs: Sequence[Any],
             label = f"RB = {format_budget(trial.budget)}, trial {trial.trial}, after episode 1"
             ax_c.set_title(f"{label}\n{ax_c.get_title()}", fontsize=10)
             ax_v.set_title(f"{label}\n{ax_v.get_title()}", fontsize=10)
+            ax_v.set_ylabel("")  # the row's y label is the left panel's, clear of its colour bar
         save(fig, f"{world.name}_path_matrix_value.png")
     return written

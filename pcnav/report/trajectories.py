@@ -2,9 +2,9 @@
 
 Each panel: the world (walls, goal, numbered starts), the episode's optimal path
 (dashed), the true path coloured by time (0 at the start, 1 at the last action; one
-colour bar for the whole figure) and, for a robot whose odometry differs from its true
-pose (dynamic motion), the odometry path (dotted). Used by Fig. 7 and by
-``pcnav plot trajectory``.
+colour bar for the whole figure), its start (a ring) and end (a cross) and, for a robot
+whose odometry differs from its true pose (dynamic motion), the odometry path (dotted).
+Used by Fig. 7 and by ``pcnav plot trajectory``.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ def plot_episode(world, episode: Any, optimal: np.ndarray | None = None, *, ax: 
         ax.plot(odometry[:, 0], odometry[:, 1], ":", color="tab:red", linewidth=1.0, zorder=5)
     ax.plot(*xy[0], "o", markersize=11, markerfacecolor="none", markeredgecolor="black",
             markeredgewidth=1.5, zorder=7)
+    ax.plot(*xy[-1], "X", markersize=8, color="black", markeredgecolor="white", zorder=8)
     end = "capped" if episode.capped else "goal"
     ax.set_title(title or f"episode {episode.episode}, start {episode.start}:\n"
                  f"{episode.actions} actions ({end}), optimal {episode.optimal_actions}",
@@ -92,7 +93,9 @@ def plot_episode_grid(world, rows: Sequence[Sequence[Any]], optimal: Sequence[np
     handles = [Line2D([], [], color="tab:green", linewidth=1.3, label="true path"),
                Line2D([], [], color="black", linestyle="--", label="optimal path"),
                Line2D([], [], marker="o", linestyle="", markerfacecolor="none",
-                      markeredgecolor="black", markersize=9, label="the episode's start")]
+                      markeredgecolor="black", markersize=9, label="the episode's start"),
+               Line2D([], [], marker="X", linestyle="", color="black", markeredgecolor="white",
+                      markersize=8, label="its end")]
     if odometry:
         handles.insert(1, Line2D([], [], color="tab:red", linestyle=":",
                                  label="odometry (what the learner saw)"))
