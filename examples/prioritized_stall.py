@@ -2,25 +2,25 @@
 
 Runs episode 1 of a few M204 trials of the budget curve, then prioritised-sweeping
 phases of growing budgets from the same learner, and prints which place cells the
-replay updated and how large the actor weights grew. Run from the repository root:
+replay updated and how large the actor weights grew. Runs from any folder:
 
     .venv/bin/python examples/prioritized_stall.py
 """
 
 import copy
-from pathlib import Path
 
 import numpy as np
 
+from pcnav.bundled import world_file
 from pcnav.config import load_config
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import replay_tables
 from pcnav.experiment.trial import Session, TrialRun
 
-cfg = load_config("experiments/budget_curve.toml").replace(
+cfg = load_config("budget_curve").replace(
     "replay", strategy="prioritized", strategies=[])
 session = Session(cfg)
-world_path = str(Path("worlds/M204.toml").resolve())
+world_path = str(world_file("M204").resolve())
 for trial in range(3):
     run = TrialRun(session, world_path, budget=1_000_000, trial=trial)
     run.episode(0)

@@ -2,8 +2,9 @@
 import gymnasium as gym
 
 import pcnav.envs  # noqa: F401  (registers pcnav/MazeNav-v0)
+from pcnav.bundled import world_file
 
-env = gym.make("pcnav/MazeNav-v0", world="worlds/M104.toml")
+env = gym.make("pcnav/MazeNav-v0", world=world_file("M104"))  # the bundled worlds/M104.toml
 env.action_space.seed(0)
 obs, info = env.reset(seed=0, options={"start": 1})
 terminated = truncated = False

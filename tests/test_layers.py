@@ -12,7 +12,8 @@ import pcnav
 
 PACKAGE = Path(pcnav.__file__).parent
 
-FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files")
+FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files", "pcnav.bundled",
+               "pcnav.rules")
 
 ALLOWED = {
     "foundations": {"foundations"},

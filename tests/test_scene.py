@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-import pcnav
+from pcnav import bundled
 from pcnav.config import RobotConfig
 from pcnav.errors import PcnavError
 from pcnav.sim import robot as robot_module
@@ -143,6 +143,6 @@ def test_memory_flat_over_1000_world_loads():
 
 def test_urdf_is_found_and_its_absence_is_reported(monkeypatch, tmp_path):
     assert robot_module.urdf_path().name == "pcnav_diffdrive.urdf"
-    monkeypatch.setattr(pcnav, "__file__", str(tmp_path / "pcnav" / "__init__.py"))
+    monkeypatch.setattr(bundled, "folder", lambda kind: tmp_path)
     with pytest.raises(PcnavError, match="robot URDF not found"):
         robot_module.urdf_path()

@@ -20,6 +20,7 @@ COMMANDS = (
     "pcnav.cli.budget_curve",
     "pcnav.cli.noise_sweep",
     "pcnav.cli.compare",
+    "pcnav.cli.listing",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 

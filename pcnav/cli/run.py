@@ -12,24 +12,25 @@ robot.motion, ``--seed`` -> protocol.seed. They are applied after every ``--set`
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
+from pcnav.bundled import config_file, world_file
 from pcnav.cli.options import parse_budget, parse_workers, results_folder
-from pcnav.config import load_config
+from pcnav.config import load_config, parse_override
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "run", help="run an experiment config (a resumable sweep of trials)",
         description=__doc__.splitlines()[0])
-    parser.add_argument("config", help="experiment config (TOML)")
+    parser.add_argument("config", help="experiment config (TOML), or the name of a bundled one "
+                        "(pcnav list), e.g. table1")
     parser.add_argument("--out", help="results folder (default: results/<config stem>); "
                         "rerunning into it skips the trials already stored")
     parser.add_argument("--trials", help="trials per world and budget (protocol.trials)")
     parser.add_argument("--workers", help="local worker processes (default: number of cores)")
     parser.add_argument("--world", action="append", metavar="PATH",
-                        help="world file, pcnav TOML or the authors' XML (repeatable; "
-                             "replaces protocol.worlds)")
+                        help="world file, pcnav TOML or the authors' XML, or the name of a "
+                             "bundled one, e.g. M104 (repeatable; replaces protocol.worlds)")
     parser.add_argument("--budget", action="append", metavar="B",
                         help="replay events between episodes, e.g. 16e6 (repeatable; "
                              "replaces protocol.budgets)")
@@ -48,23 +49,26 @@ def flag_overrides(args: argparse.Namespace) -> list:
     """The config overrides of the command's flags (see ``load_config``), after every --set."""
     overrides = list(args.overrides)
     if args.trials is not None:
-        overrides.append(f"protocol.trials={args.trials}")
+        overrides.append((*parse_override(f"protocol.trials={args.trials}"),
+                          f"--trials {args.trials}"))
     if args.seed is not None:
-        overrides.append(f"protocol.seed={args.seed}")
+        overrides.append((*parse_override(f"protocol.seed={args.seed}"), f"--seed {args.seed}"))
     if args.motion is not None:
-        overrides.append(("robot", "motion", args.motion))
+        overrides.append(("robot", "motion", args.motion, f"--motion {args.motion}"))
     if args.world:
-        # --world paths are the user's, relative to the working directory.
-        overrides.append(("protocol", "worlds", [str(Path(w).resolve()) for w in args.world]))
+        # --world paths are the user's, relative to the working directory, or bundled names.
+        overrides.append(("protocol", "worlds", [str(world_file(w).resolve()) for w in args.world],
+                          " ".join(f"--world {w}" for w in args.world)))
     if args.budget:
-        overrides.append(("protocol", "budgets", [parse_budget(b) for b in args.budget]))
+        overrides.append(("protocol", "budgets", [parse_budget(b) for b in args.budget],
+                          " ".join(f"--budget {b}" for b in args.budget)))
     return overrides
 
 
 def run(args: argparse.Namespace) -> int:
     from pcnav.experiment.sweep import run_sweep  # the sweep pulls in PyBullet and numba
 
-    config_path = Path(args.config)
+    config_path = config_file(args.config)
     cfg = load_config(config_path, flag_overrides(args))
     workers = parse_workers(args.workers)
     out = results_folder(args.out, config_path)

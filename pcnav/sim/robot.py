@@ -23,12 +23,10 @@ refuses odometry noise.
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from xml.etree import ElementTree
 
 import numpy as np
 
-import pcnav
+from pcnav.bundled import urdf_dimensions, urdf_path
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.geometry import HEADINGS
@@ -43,32 +41,7 @@ from pcnav.sim.scene import (
     yaw_quaternion,
 )
 
-URDF_NAME = "pcnav_diffdrive.urdf"
 TWO_PI = 2.0 * math.pi
-
-
-def urdf_path() -> Path:
-    """The robot's URDF, in ``robots/`` at the root of pcnav's source tree."""
-    path = Path(pcnav.__file__).resolve().parents[1] / "robots" / URDF_NAME
-    if not path.is_file():
-        raise PcnavError(f"{path}: robot URDF not found (pcnav runs from its source tree: "
-                         f"install it with pip install -e)")
-    return path
-
-
-def urdf_dimensions(path: Path) -> tuple[float, float, float]:
-    """Wheel radius, axle length (distance between the wheel centres) and chassis radius (m)."""
-    robot = ElementTree.parse(path).getroot()
-
-    def collision_radius(link: str) -> float:
-        node = robot.find(f"link[@name={link!r}]/collision/geometry/*")
-        return float(node.get("radius"))
-
-    def joint_xyz(joint: str) -> np.ndarray:
-        return np.array(robot.find(f"joint[@name='{joint}']/origin").get("xyz").split(), float)
-
-    axle = float(np.linalg.norm(joint_xyz("left_wheel_joint") - joint_xyz("right_wheel_joint")))
-    return collision_radius("left_wheel"), axle, collision_radius("chassis")
 
 
 def wrap(angle: float) -> float:

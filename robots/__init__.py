@@ -1,0 +1,1 @@
+"""The robot pcnav simulates (its URDF), installed with pcnav as pcnav.robots."""
