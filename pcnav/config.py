@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
 
 
@@ -297,8 +298,11 @@ def _section_from_dict(cls: type, data: Any, where: str) -> Any:
     return cls(**values)
 
 
-def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
-    """Build a Config from nested dicts; errors are prefixed by ``source``."""
+def from_dict(data: dict[str, Any], source: str = "<config>",
+              origins: typing.Mapping[str, str] | None = None) -> Config:
+    """Build a Config from nested dicts and check the rules between its keys
+    (pcnav.rules); errors are prefixed by ``source`` and by the ``origins`` (``section.key``
+    -> the command-line text that set it) of the keys they name."""
     sections = {f.name: f for f in dataclasses.fields(Config)}
     unknown = sorted(set(data) - set(sections))
     if unknown:
@@ -311,7 +315,11 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
             built[name] = _section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
-    return Config(**built)
+    cfg = Config(**built)
+    from pcnav.rules import check_rules  # the rules read Config's sections
+
+    check_rules(cfg, source, origins or {})
+    return cfg
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -328,23 +336,27 @@ def parse_override(text: str) -> tuple[str, str, Any]:
 
 
 def load_config(path: str | Path | None,
-                overrides: typing.Iterable[str | tuple[str, str, Any]] = ()) -> Config:
+                overrides: typing.Iterable[str | tuple] = ()) -> Config:
     """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
-    ``--set`` texts ``section.key=value``, or (section, key, value) triples of values a
-    command line flag has already parsed. Both are checked like values in the file.
+    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of
+    values a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named
+    by errors). Both are checked like values in the file.
 
-    Relative world paths in ``[protocol].worlds`` are resolved against the config
-    file's folder, so a config runs the same from any working directory.
+    ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
+    in ``[protocol].worlds`` are resolved against the config file's folder, so a config
+    runs the same from any working directory; a name that is no file there is a bundled
+    world's (``M104``).
     """
     data: dict[str, Any] = {}
     source = "<defaults>"
+    origins: dict[str, str] = {}
     if path is not None:
-        path = Path(path)
+        path = config_file(path)
         source = str(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ConfigError(f"{path}: no such file") from None
+            raise ConfigError(f"{path}: no such file, nor a bundled config (pcnav list)") from None
         except (OSError, UnicodeDecodeError) as err:
             raise ConfigError(f"{path}: cannot read ({err})") from None
         except tomllib.TOMLDecodeError as err:
@@ -353,15 +365,19 @@ def load_config(path: str | Path | None,
             data.get("protocol"), dict) else None
         if isinstance(worlds, list):
             data["protocol"]["worlds"] = [
-                str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
-                else w for w in worlds]
+                str(world_file(w, path.parent).resolve()) if isinstance(w, str) else w
+                for w in worlds]
     for override in overrides:
-        section, name, value = (parse_override(override) if isinstance(override, str)
-                                else override)
+        if isinstance(override, str):
+            section, name, value = parse_override(override)
+            origins[f"{section}.{name}"] = f"--set {override}"
+        else:
+            section, name, value, *flag = override
+            origins[f"{section}.{name}"] = flag[0] if flag else f"{section}.{name} of a flag"
         if not isinstance(data.setdefault(section, {}), dict):
             raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
-    return from_dict(data, source)
+    return from_dict(data, source, origins)
 
 
 def to_toml(cfg: Config | None = None) -> str:

@@ -74,7 +74,8 @@ def test_missing_file(tmp_path):
 
 def test_overrides_are_checked_like_file_values(tmp_path):
     cfg = load_config(write(tmp_path, "[protocol]\ntrials = 3\n"),
-                      ["protocol.trials=7", "robot.motion=dynamic", "replay.threshold=0.5"])
+                      ["protocol.trials=7", "robot.motion=dynamic", "robot.shape=body",
+                       "replay.threshold=0.5"])
     assert (cfg.protocol.trials, cfg.robot.motion, cfg.replay.threshold) == (7, "dynamic", 0.5)
     with pytest.raises(ConfigError, match="robot.motion: must be one of"):
         load_config(None, ["robot.motion=flying"])

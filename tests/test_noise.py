@@ -242,7 +242,8 @@ def test_a_noise_sweep_needs_levels_and_dynamic_motion(tmp_path, capsys):
     assert main(["noise-sweep", str(path), "--out", out, "--no-progress"]) == 2
     assert "noise_levels: must list" in capsys.readouterr().err
     assert main(["noise-sweep", str(path), "--out", out, "--level", "0.01"]) == 2
-    assert "needs 'dynamic'" in capsys.readouterr().err
+    assert "with --level 0.01: robot.noise_levels, robot.motion: odometry noise needs " \
+        'robot.motion = "dynamic"' in capsys.readouterr().err
     assert main(["noise-sweep", str(path), "--out", out, "--level", "lots"]) == 2
     assert "--level 'lots': not a number" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()

@@ -49,7 +49,8 @@ def test_flags_become_config_values(tmp_path, monkeypatch):
     args = build_parser().parse_args(
         ["run", str(config), "--trials", "7", "--seed", "3", "--motion", "dynamic",
          "--world", "tiny.toml", "--world", "other.toml", "--budget", "0", "--budget", "16e6",
-         "--set", "protocol.trials=2", "--set", "learning.gamma=0.9"])
+         "--set", "protocol.trials=2", "--set", "learning.gamma=0.9",
+         "--set", "robot.shape=body"])
     cfg = load_config(config, flag_overrides(args))
     assert cfg.protocol.trials == 7  # flags come after --set
     assert (cfg.protocol.seed, cfg.robot.motion, cfg.learning.gamma) == (3, "dynamic", 0.9)

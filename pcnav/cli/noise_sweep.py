@@ -31,8 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def noise_sweep(args: argparse.Namespace) -> int:
     from pcnav.studies.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
 
-    levels = ([("robot", "noise_levels", [number("--level", level) for level in args.level])]
-              if args.level else [])
+    levels = ([("robot", "noise_levels", [number("--level", level) for level in args.level],
+                " ".join(f"--level {level}" for level in args.level))] if args.level else [])
     return run_variant_sweep_command(
         args, levels, run=run_noise_sweep, write=write_noise_sweep,
         variants_of=lambda cfg: levels_of(cfg, args.config), what="odometry noise")

@@ -150,12 +150,18 @@ class ResultStore:
 
     @classmethod
     def open(cls, path: str | Path, config: dict[str, Any]) -> ResultStore:
-        """Open (or create) the store for a sweep of ``config``; refuse a different one."""
+        """Open (or create) the store for a sweep of ``config``; refuse a different one.
+
+        A store that holds no trial (left by a run that failed before its first) holds
+        nothing to protect: it is stamped afresh with ``config``.
+        """
         store = cls(path)
         identity = sweep_identity(config)
         stored = store._meta("identity")
-        if stored is None:
+        if stored is None or not store.stored_keys():
             store._db.execute("BEGIN IMMEDIATE")
+            store._db.execute("DELETE FROM meta WHERE key IN ('identity', 'schema')")
+            store._db.execute("DELETE FROM worlds")
             store._db.execute("INSERT INTO meta VALUES ('identity', ?), ('schema', ?)",
                               (json.dumps(identity, sort_keys=True), str(SCHEMA_VERSION)))
             store._db.execute("COMMIT")

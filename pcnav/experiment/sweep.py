@@ -69,7 +69,8 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
     names: dict[str, str] = {}
     for i, path in enumerate(protocol.worlds):
         if not Path(path).is_file():
-            raise ConfigError(f"{source}: protocol.worlds[{i}]: {path}: no such file")
+            raise ConfigError(f"{source}: protocol.worlds[{i}]: {path}: no such file, nor a "
+                              "bundled world (pcnav list)")
         world = session.world(path)
         if world.name in names:
             raise ConfigError(f"{source}: protocol.worlds: {names[world.name]} and {path} "

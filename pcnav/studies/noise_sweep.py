@@ -46,8 +46,6 @@ def levels_of(cfg: Config, source: str = "<config>") -> list[float]:
     levels = list(cfg.robot.noise_levels)
     if not levels:
         raise ConfigError(f"{source}: robot.noise_levels: must list at least one level")
-    if cfg.robot.motion != "dynamic":
-        raise ConfigError(f"{source}: robot.motion: a noise sweep needs 'dynamic'")
     return levels
 
 

@@ -1,0 +1,130 @@
+"""The rules between config keys, checked whenever a config is loaded, so a config that
+cannot run is refused before anything runs or is written.
+
+A value alone is checked where its key is declared (type and bounds, pcnav.config);
+here are the rules that involve several keys (motion and shape, the step and the
+mask's reach, the footprint's rays and the walls, the physics step and the robot's
+speeds) and the strict bounds a key's inclusive ``min`` cannot say (> 0, 64 bits).
+Each broken rule names its keys and, where a bundled config does what was meant, that
+config.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from typing import TYPE_CHECKING
+
+from pcnav.bundled import urdf_dimensions
+from pcnav.errors import ConfigError
+from pcnav.geometry import Footprint
+
+if TYPE_CHECKING:
+    from pcnav.config import Config
+
+INT64_MAX = 2**63 - 1
+"""Budgets, trial counts and action caps are 64-bit integers in the kernels and the store."""
+
+DYNAMIC_POSITIVE = ("wheel_torque", "max_speed", "max_acceleration", "max_turn_rate",
+                    "max_turn_acceleration", "turn_tolerance", "drive_tolerance", "stop_speed",
+                    "action_timeout")
+"""[robot] keys dynamic motion needs > 0: at 0 the wheels never move, or never stop."""
+
+SET_BODY = "--set robot.shape='\"body\"'"
+
+
+def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
+    """(keys, reason) of every rule ``cfg`` breaks, keys as ``section.key``."""
+    robot, protocol = cfg.robot, cfg.protocol
+    dynamic = robot.motion == "dynamic"
+    for key in ("step", "time_step"):
+        if getattr(robot, key) <= 0.0:
+            yield (f"robot.{key}",), f"must be > 0, not {getattr(robot, key)!r}"
+    for key, values in (("budgets", protocol.budgets), ("trials", [protocol.trials]),
+                        ("max_actions", [protocol.max_actions])):
+        for value in values:
+            if value > INT64_MAX:
+                yield ((f"protocol.{key}",),
+                       f"{float(value):g} does not fit in 64 bits (at most 2**63 - 1)")
+    if dynamic and robot.shape != "body":
+        yield (("robot.motion", "robot.shape"), "dynamic motion drives the wheeled robot, which "
+               f"needs robot.shape = \"body\": use table1_dynamic, or add {SET_BODY}")
+    if dynamic and robot.body_radius < urdf_dimensions()[2] - 1e-12:
+        yield (("robot.motion", "robot.body_radius"), "dynamic motion drives the URDF body of "
+               f"radius {urdf_dimensions()[2]:g} m: robot.body_radius must be >= "
+               f"{urdf_dimensions()[2]:g}, not {robot.body_radius:g} (table1_dynamic uses 0.05)")
+    noisy = [k for k in ("wheel_slip", "encoder_noise", "noise_levels") if getattr(robot, k)]
+    if noisy and not dynamic:
+        yield ((*(f"robot.{k}" for k in noisy), "robot.motion"), "odometry noise needs "
+               "robot.motion = \"dynamic\" (the kinematic robot moves exactly): use "
+               "odometry_noise, or table1_dynamic with the noise set")
+    if dynamic:
+        yield from _dynamic_rules(cfg)
+    yield from _mask_rules(cfg)
+
+
+def _mask_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
+    """The action mask's rays: they reach past one step, lie below the walls' tops and
+    lie close enough together that no wall end slips between them."""
+    robot = cfg.robot
+    footprint = Footprint.of(robot)
+    reach_keys = ("robot.margin",) if robot.shape == "point" else ("robot.body_radius",
+                                                                    "robot.margin")
+    needed = robot.step + footprint.clearance
+    if robot.step > 0.0 and robot.ray_range <= needed:
+        yield (("robot.ray_range", "robot.step", *reach_keys), f"the mask's rays must reach "
+               f"past one step and the clearance: robot.ray_range must be > {needed:g} m "
+               f"(step {robot.step:g} + clearance {footprint.clearance:g}), not "
+               f"{robot.ray_range:g}")
+    if not 0.0 < robot.sensor_height < robot.wall_height:
+        yield (("robot.sensor_height", "robot.wall_height"), "the mask's rays run at "
+               "robot.sensor_height, which must lie between the floor and robot.wall_height "
+               f"({robot.wall_height:g} m), not at {robot.sensor_height:g}")
+    if robot.shape == "body":
+        gap = 2.0 * footprint.radius / (footprint.rays - 1)
+        thickness = cfg.world.wall_thickness
+        if gap > thickness + 1e-12:
+            needed_rays = (f"robot.footprint_rays must be >= "
+                           f"{math.ceil(2.0 * footprint.radius / thickness - 1e-9) + 1}"
+                           if thickness > 0.0 else "walls need a thickness")
+            yield (("robot.footprint_rays", *reach_keys, "world.wall_thickness"),
+                   f"the footprint's rays lie {gap * 1000:.3g} mm apart, farther than a wall "
+                   f"is thick ({thickness * 1000:g} mm), so a wall end could slip between "
+                   f"them: {needed_rays}")
+
+
+def _dynamic_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
+    """Dynamic motion: speeds and limits that move and stop the wheels, and a physics
+    step short against one action."""
+    robot = cfg.robot
+    for key in DYNAMIC_POSITIVE:
+        if getattr(robot, key) <= 0.0:
+            yield (("robot.motion", f"robot.{key}"), f"dynamic motion needs robot.{key} > 0, "
+                   f"not {getattr(robot, key)!r}")
+    if min(robot.step, robot.time_step, robot.max_speed) <= 0.0:
+        return
+    if robot.max_speed * robot.time_step >= robot.step:
+        yield (("robot.time_step", "robot.max_speed", "robot.step"), "one physics step at top "
+               f"speed would carry the robot {robot.max_speed * robot.time_step:g} m, a whole "
+               f"step ({robot.step:g} m) or more: robot.time_step must be < "
+               f"{robot.step / robot.max_speed:g} s")
+    if robot.max_turn_rate * robot.time_step >= math.pi / 4:
+        yield (("robot.time_step", "robot.max_turn_rate"), "one physics step at the top turn "
+               f"rate would turn the robot {robot.max_turn_rate * robot.time_step:g} rad, 45 "
+               f"degrees or more: robot.time_step must be < "
+               f"{math.pi / 4 / robot.max_turn_rate:g} s")
+    if robot.action_timeout <= robot.step / robot.max_speed:
+        yield (("robot.action_timeout", "robot.step", "robot.max_speed"), "an action is cut "
+               f"off before the robot can drive one step: robot.action_timeout must exceed "
+               f"step / max_speed = {robot.step / robot.max_speed:g} s, not "
+               f"{robot.action_timeout:g}")
+
+
+def check_rules(cfg: Config, source: str, origins: Mapping[str, str]) -> None:
+    """Raise a one-line ConfigError for the first rule ``cfg`` breaks, naming ``source``
+    (the file), the command-line overrides of its keys (``origins``: ``section.key`` ->
+    e.g. ``--set robot.step=0.3``) and the keys."""
+    for keys, reason in broken_rules(cfg):
+        given = list(dict.fromkeys(origins[k] for k in keys if k in origins))
+        where = f"{source} with {' '.join(given)}" if given else source
+        raise ConfigError(f"{where}: {', '.join(keys)}: {reason}")
