@@ -109,7 +109,8 @@ def test_episodes_csv_has_the_columns_and_round_trips(tmp_path):
 
 def test_a_sweep_may_grow_but_not_change(tmp_path):
     path = tmp_path / "r.sqlite"
-    ResultStore.open(path, CONFIG).close()
+    with ResultStore.open(path, CONFIG) as store:
+        store.add_trial(_trial(), CONFIG)
     grown = Config().replace("protocol", trials=7, budgets=[0], worlds=["a.toml"]).to_dict()
     ResultStore.open(path, grown).close()
     changed = Config().replace("learning", alpha_v=0.5).to_dict()
@@ -126,11 +127,25 @@ def test_a_folder_stored_before_a_config_key_existed_still_opens_at_its_default(
     path = tmp_path / "r.sqlite"
     older = Config().to_dict()
     del older["learning"]["inhibitor"]  # as results.sqlite files written before it existed
-    ResultStore.open(path, older).close()
+    with ResultStore.open(path, older) as store:
+        store.add_trial(_trial(), older)
     ResultStore.open(path, CONFIG).close()  # the new key at its default: the same behaviour
     footprint = Config().replace("learning", inhibitor="footprint").to_dict()
     with pytest.raises(ResultsMismatchError, match=r"learning\.inhibitor missing"):
         ResultStore.open(path, footprint)
+
+
+def test_a_store_with_no_trial_takes_a_new_config(tmp_path):
+    """What a run that failed before its first trial left behind does not block a rerun."""
+    path = tmp_path / "r.sqlite"
+    with ResultStore.open(path, CONFIG) as store:
+        store.check_world(_world(), "/a/M000.toml")
+    changed = Config().replace("learning", alpha_v=0.5).to_dict()
+    with ResultStore.open(path, changed) as store:
+        store.check_world(_world(walls=[(0.0, 0.0, 0.5, 0.0)]), "/b/M000.toml")
+        store.add_trial(_trial(), changed)
+    with pytest.raises(ResultsMismatchError, match=r"learning\.alpha_v"):
+        ResultStore.open(path, CONFIG)
 
 
 def test_a_world_of_the_same_name_must_be_the_same_world(tmp_path):
