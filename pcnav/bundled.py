@@ -24,7 +24,11 @@ WORLD_SUFFIXES = (".toml", ".xml")
 
 def folder(kind: str) -> Path:
     """The installed folder of ``kind``: "experiments", "worlds" or "robots"."""
-    return Path(str(files(f"pcnav.{kind}")))
+    try:
+        return Path(str(files(f"pcnav.{kind}")))
+    except ModuleNotFoundError:
+        raise PcnavError(f"pcnav.{kind}: not installed (an installation older than the "
+                         "bundled folders: reinstall pcnav, e.g. make .venv/.installed)") from None
 
 
 def configs() -> dict[str, Path]:
