@@ -8,20 +8,19 @@ replay updated and how large the actor weights grew. Runs from any folder:
 """
 
 import copy
-from pathlib import Path
 
 import numpy as np
 
+from pcnav.bundled import world_file
 from pcnav.config import load_config
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import replay_tables
 from pcnav.experiment.trial import Session, TrialRun
 
-REPO = Path(__file__).resolve().parents[1]
-cfg = load_config(REPO / "experiments" / "budget_curve.toml").replace(
+cfg = load_config("budget_curve").replace(
     "replay", strategy="prioritized", strategies=[])
 session = Session(cfg)
-world_path = str(REPO / "worlds" / "M204.toml")
+world_path = str(world_file("M204").resolve())
 for trial in range(3):
     run = TrialRun(session, world_path, budget=1_000_000, trial=trial)
     run.episode(0)

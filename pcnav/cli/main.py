@@ -22,6 +22,7 @@ COMMANDS = (
     "pcnav.cli.budget_curve",
     "pcnav.cli.noise_sweep",
     "pcnav.cli.compare",
+    "pcnav.cli.listing",
     "pcnav.cli.plot",
     "pcnav.cli.export",
 )
