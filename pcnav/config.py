@@ -19,7 +19,6 @@ from typing import Any, Literal
 
 from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
-from pcnav.files import atomic_path
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -399,12 +398,3 @@ def to_toml(cfg: Config | None = None) -> str:
                          f"# {f.metadata['doc']}")
         lines.append("")
     return "\n".join(lines)
-
-
-def write_config(cfg: Config, folder: str | Path) -> Path:
-    """Write ``folder/config.toml``, the resolved config (what ``pcnav config`` prints),
-    whole or not at all; returns its path."""
-    path = Path(folder) / "config.toml"
-    with atomic_path(path) as tmp:
-        tmp.write_text(to_toml(cfg), encoding="utf-8")
-    return path

@@ -32,7 +32,7 @@ def test_version_is_the_installed_one(capsys):
 def test_each_command_shows_its_whole_description_without_markup(module):
     parsers = _subparsers(build_parser())
     doc = importlib.import_module(module).__doc__
-    name = doc.split("``pcnav ")[1].split()[0]
+    name = doc.split("``pcnav ")[1].split()[0].removesuffix("``:")
     text = parsers[name].format_help()
     last = doc.strip().replace("``", "").splitlines()[-1].strip()
     assert last in text  # the description is not cut after its first line

@@ -1,5 +1,5 @@
 """What a trial leaves behind: its episodes and replay phases (``TrialResult``), and
-episodes.csv, the table of every episode of a sweep."""
+episodes.csv, the table of every episode of a sweep; and a run folder's config.toml."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pcnav.config import Config, to_toml
 from pcnav.files import atomic_path
 
 EPISODE_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
@@ -72,4 +73,13 @@ def write_episodes_csv(rows: Iterable[dict], path: str | Path) -> Path:
         for row in rows:
             writer.writerow([int(v) if isinstance(v, bool) else repr(v) if isinstance(v, float)
                              else v for v in (row[c] for c in EPISODE_COLUMNS)])
+    return path
+
+
+def write_run_config(cfg: Config, folder: str | Path) -> Path:
+    """Write ``folder/config.toml``, the resolved config of a run (what ``pcnav config``
+    prints), whole or not at all; returns its path."""
+    path = Path(folder) / "config.toml"
+    with atomic_path(path) as tmp:
+        tmp.write_text(to_toml(cfg), encoding="utf-8")
     return path

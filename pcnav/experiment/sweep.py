@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from pcnav.config import Config, from_dict, write_config
+from pcnav.config import Config, from_dict
 from pcnav.errors import ConfigError, PcnavError
-from pcnav.experiment.records import write_episodes_csv
+from pcnav.experiment.records import write_episodes_csv, write_run_config
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session, TrialResult
 from pcnav.report.progress import advance, progress_bar
@@ -218,7 +218,7 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
         with ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
             for path in cfg.protocol.worlds:
                 store.check_world(session.world(path), path)
-            write_config(cfg, out_dir)
+            write_run_config(cfg, out_dir)
             stored = store.stored_keys()
             todo = [s for s in specs if s.key not in stored]
             left: dict[tuple[str, int], int] = {}

@@ -19,10 +19,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from pcnav.config import Config, write_config
+from pcnav.config import Config
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
+from pcnav.experiment.records import write_run_config
 from pcnav.files import atomic_path
 from pcnav.geometry import Footprint
 from pcnav.report.plots import new_axes, save_figure
@@ -158,7 +159,7 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
                           f"not {cfg.detours.start}")
     cells = PlaceCells.for_world(cfg.place_cells, world)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    write_config(cfg, out)
+    write_run_config(cfg, out)
     results = run_detours(cfg, world, cells)
     fig = Figure(figsize=(4.4 * len(results), 6))
     FigureCanvasAgg(fig)
