@@ -161,12 +161,11 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
     (out / "figures").mkdir(parents=True, exist_ok=True)
     write_run_config(cfg, out)
     results = run_detours(cfg, world, cells)
-    fig = Figure(figsize=(4.4 * len(results), 6))
+    fig = Figure(figsize=(4.4 * len(results), 6), layout="constrained")
     FigureCanvasAgg(fig)
     for ax, result in zip(fig.subplots(1, len(results), squeeze=False)[0], results, strict=True):
         plot_detour(result, cells, world, fig=fig, ax=ax)
     fig.suptitle("Strongest outgoing connection of each place cell after one scripted path")
-    fig.tight_layout()
     save_figure(fig, out / "figures" / "detours.png", dpi=120)
     with atomic_path(out / "detours.md") as tmp:
         tmp.write_text(f"# Path-matrix property on {world.name} (Fig. 4)\n\n"

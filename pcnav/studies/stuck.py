@@ -139,10 +139,11 @@ def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = 
     arrows = ax.quiver(cells.centres[near[shown], 0], cells.centres[near[shown], 1], u[shown],
                        v[shown], preferred[shown], cmap="viridis", scale=25, width=0.006,
                        zorder=8)
-    fig.colorbar(arrows, ax=ax, label="max_j Q_ij of the cell (greedy action's weight)",
+    fig.colorbar(arrows, ax=ax, label="max_j Q_ij: the weight of the cell's greedy action",
                  shrink=0.7)
     ax.plot(cells.centres[near, 0], cells.centres[near, 1], ".", color="tab:purple",
-            markersize=3, zorder=8, label="cell centres (arrow: greedy action, colour: Q)")
+            markersize=3, zorder=8,
+            label="cell centres (arrow: greedy action, coloured by its weight)")
     sim = session.simulator(case.world_path)
     for k, point in enumerate(top[:2]):
         sim.reset(point, heading=0.0)
