@@ -79,3 +79,56 @@ def test_check_reproduces_the_authors_numbers(maze, capsys):
     out = json.loads(capsys.readouterr().out)
     assert [s["min_actions"] for s in out["starts"]] == [32, 37, 23, 13]
     assert out["starts"][0]["xy"] == [1.0, -1.4]
+
+
+def test_generate_new_options_record_their_command(tmp_path, capsys):
+    out = tmp_path / "r.toml"
+    assert main(["world", "generate", "--walls", "6", "--wall-length", "0.3:0.6", "--seed", "9",
+                 "--random-starts", "3", "--random-goal", "--out", str(out)]) == 0
+    header = out.read_text().splitlines()[0]
+    assert header.endswith("generate --walls 6 --wall-length 0.3:0.6 --random-starts 3 "
+                           "--random-goal --seed 9")
+    again = tmp_path / "again.toml"
+    argv = header.split("made by: pcnav ", 1)[1].split() + ["--out", str(again)]
+    assert main(argv) == 0  # the recorded command remakes the same file
+    assert again.read_bytes() == out.read_bytes()
+    capsys.readouterr()
+    assert main(["world", "check", str(out), "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["starts"]) == 3
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--wall-length", "abc"], "--wall-length 'abc': expected a length"),
+    (["--wall-length", "0.5:0.2"], "low <= high"),
+    (["--wall-length", "-1"], "expected a length"),
+    (["--random-starts", "40"], "40 starts and goal cannot be 1 m apart"),
+    (["--random-starts", "2", "--min-distance", "0.05"], "must exceed the goal radius"),
+])
+def test_impossible_generate_requests_exit_2(tmp_path, capsys, argv, message):
+    out = tmp_path / "w.toml"
+    assert main(["world", "generate", "--walls", "5", "--seed", "1", "--out", str(out)]
+                + argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not list(tmp_path.iterdir())
+
+
+def test_suite_writes_every_world_and_its_commands(tmp_path, capsys, monkeypatch):
+    import pcnav.sim.worldgen as worldgen
+
+    monkeypatch.setattr(worldgen, "SUITE_CLASSES", ((0, 0.25), (3, 0.5)))
+    monkeypatch.setattr(worldgen, "SUITE_WORLDS_PER_CLASS", 2)
+    out = tmp_path / "suite"
+    assert main(["world", "suite", "--seed", "5", "--out", str(out)]) == 0
+    files = sorted(p.name for p in out.glob("*.toml"))
+    assert files == ["00x0.25-1.toml", "00x0.25-2.toml", "03x0.50-1.toml", "03x0.50-2.toml"]
+    readme = (out / "README.md").read_text()
+    for line in readme.splitlines():
+        if line.startswith("| 03x0.50-2 "):  # the README's command remakes that world alone
+            command = line.split("`pcnav ")[1].rstrip("` |").split()
+    single = tmp_path / "one.toml"
+    assert main(command + ["--out", str(single)]) == 0
+    assert single.read_bytes() == (out / "03x0.50-2.toml").read_bytes()
+    assert main(["world", "suite", "--seed", "5", "--out", str(out)]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one.toml", "suite"]

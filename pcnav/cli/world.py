@@ -1,7 +1,11 @@
 """``pcnav world generate|check|plot``: make, inspect and draw world files.
 
-- ``generate --walls N --seed S --out FILE [--name NAME]``: a random valid world
+- ``generate --walls N --seed S --out FILE [--name NAME] [--wall-length L | LO:HI]
+  [--random-starts N] [--random-goal] [--min-distance D]``: a random valid world
   (MODEL.md section 1), written as pcnav TOML; nothing is written on failure.
+- ``suite --seed S --out DIR``: a whole evaluation suite (every clutter class of
+  :data:`pcnav.sim.worldgen.SUITE_CLASSES`), one TOML file per world and a README.md
+  listing them; nothing is written on failure.
 - ``check FILE [--json] [--robot point|body]``: validate a world (pcnav TOML or the
   authors' XML) and print, per start, the minimum number of actions to the goal
   and the Euclidean shortest-path length (a lower bound).
@@ -18,6 +22,7 @@ from pathlib import Path
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig
 from pcnav.errors import PcnavError
 from pcnav.geometry import Footprint
+from pcnav.sim.worldgen import MIN_DISTANCE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,7 +35,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     gen.add_argument("--seed", type=int, required=True, help="random seed (same seed, same world)")
     gen.add_argument("--out", required=True, help="world file to write (.toml)")
     gen.add_argument("--name", help="world name (default: walls<N>-seed<S>)")
+    gen.add_argument("--wall-length", default=None, metavar="L | LO:HI",
+                     help="length of every wall, or a range drawn uniformly per wall (m; "
+                          "default 0.25, the paper's)")
+    gen.add_argument("--random-starts", type=int, default=0, metavar="N",
+                     help="draw N starts at random instead of the paper's four")
+    gen.add_argument("--random-goal", action="store_true",
+                     help="draw the goal at random instead of the paper's (0.5, 1.0)")
+    gen.add_argument("--min-distance", type=float, default=MIN_DISTANCE, metavar="D",
+                     help="least distance between random starts and the goal "
+                          f"(m; default {MIN_DISTANCE:g})")
     gen.set_defaults(func=generate)
+
+    suite = sub.add_parser("suite", help="write a whole evaluation suite of worlds")
+    suite.add_argument("--seed", type=int, required=True,
+                       help="suite seed: world k (from 0) is made with seed 1000 S + k")
+    suite.add_argument("--out", required=True, help="folder to create for the suite")
+    suite.set_defaults(func=write_suite)
 
     for name, helptext in (("check", "validate a world; print minimum actions per start"),
                            ("plot", "draw a world and its optimal paths to a PNG")):
@@ -62,12 +83,87 @@ def generate(args: argparse.Namespace) -> int:
         raise PcnavError(f"--out {out}: a generated world is written as .toml")
     if not out.resolve().parent.is_dir():
         raise PcnavError(f"--out {out}: no such folder {out.parent}")
-    world = generate_world(args.walls, args.seed, name=args.name)
-    name = f" --name {args.name}" if args.name else ""
-    save_world(world, out, header=(
-        f"pcnav world file, made by: pcnav world generate --walls {args.walls} "
-        f"--seed {args.seed}{name}\nvalid for pcnav's body robot and the point robot"))
+    lengths = _wall_length(args.wall_length)
+    world = generate_world(args.walls, args.seed, name=args.name, wall_length=lengths,
+                           random_starts=args.random_starts, random_goal=args.random_goal,
+                           min_distance=args.min_distance)
+    options = [f"--walls {args.walls}"]
+    if args.wall_length is not None:
+        options.append(f"--wall-length {args.wall_length}")
+    if args.random_starts:
+        options.append(f"--random-starts {args.random_starts}")
+    if args.random_goal:
+        options.append("--random-goal")
+    if (args.random_starts or args.random_goal) and args.min_distance != MIN_DISTANCE:
+        options.append(f"--min-distance {args.min_distance:g}")
+    options.append(f"--seed {args.seed}")
+    if args.name:
+        options.append(f"--name {args.name}")
+    save_world(world, out, header=_header(" ".join(options)))
     print(f"{out}: {world.name}, {len(world.walls)} walls")
+    return 0
+
+
+def _header(options: str) -> str:
+    return (f"pcnav world file, made by: pcnav world generate {options}\n"
+            "valid for pcnav's body robot and the point robot")
+
+
+def _wall_length(text: str | None) -> tuple[float, float] | None:
+    """--wall-length: None, one length L, or a range LO:HI (m)."""
+    if text is None:
+        return None
+    try:
+        ends = tuple(float(part) for part in text.split(":"))
+    except ValueError:
+        ends = ()
+    if len(ends) not in (1, 2) or not all(0 < e < float("inf") for e in ends):
+        raise PcnavError(f"--wall-length {text!r}: expected a length L or a range LO:HI of "
+                         "positive numbers (m)")
+    return (ends[0], ends[-1])
+
+
+def write_suite(args: argparse.Namespace) -> int:
+    """Generate every world of the suite into a new folder, atomically."""
+    import shutil
+    import tempfile
+
+    from tqdm import tqdm
+
+    from pcnav.sim.world import save_world
+    from pcnav.sim.worldgen import SUITE_CLASSES, SUITE_WORLDS_PER_CLASS, suite
+
+    out = Path(args.out)
+    if out.exists():
+        raise PcnavError(f"--out {out}: already exists (a suite is written into a new folder)")
+    if not out.resolve().parent.is_dir():
+        raise PcnavError(f"--out {out}: no such folder {out.parent}")
+    members = suite(args.seed)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.resolve().parent))
+    try:
+        rows = []
+        for member in tqdm(members, desc=f"suite seed {args.seed}", unit="world"):
+            world = member.generate()
+            save_world(world, tmp / f"{member.name}.toml", header=_header(member.command()))
+            rows.append(f"| {member.name} | {member.walls} | {member.wall_length:g} | "
+                        f"{'random' if member.random_points else 'the paper' + chr(39) + 's'} "
+                        f"| `pcnav world generate {member.command()}` |")
+        classes = ", ".join(f"{n} x {length:g} m" for n, length in SUITE_CLASSES)
+        (tmp / "README.md").write_text(
+            f"# World suite, seed {args.seed}\n\n"
+            f"Made by `pcnav world suite --seed {args.seed} --out {out.name}`: "
+            f"{len(members)} worlds, {SUITE_WORLDS_PER_CLASS} per clutter class (wall count "
+            f"x wall length: {classes}); in each class the first world has the paper's "
+            "starts and goal, the others four random starts and a random goal (at least "
+            f"{MIN_DISTANCE:g} m apart). Every world is valid for pcnav's body robot and the "
+            "point robot; each line below remakes one world alone.\n\n"
+            "| world | walls | wall length (m) | starts and goal | command |\n"
+            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n", encoding="utf-8")
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"{out}: {len(members)} worlds")
     return 0
 
 

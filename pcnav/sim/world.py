@@ -17,7 +17,7 @@ from pcnav.config import RobotConfig, WorldConfig
 from pcnav.errors import WorldError
 from pcnav.files import atomic_path
 from pcnav.geometry import Footprint, wall_distances, wall_edges
-from pcnav.sim.planner import min_actions
+from pcnav.sim.planner import MAX_NODES, min_actions
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,12 +164,14 @@ def _from_xml(path: Path, cfg: WorldConfig) -> World:
                  wall_thickness=cfg.wall_thickness, source=str(path))
 
 
-def validate(world: World, footprint: Footprint, step: float = RobotConfig.step) -> None:
+def validate(world: World, footprint: Footprint, step: float = RobotConfig.step, *,
+             max_nodes: int = MAX_NODES) -> None:
     """Raise WorldError (without the file prefix) unless the world can be used.
 
     Checks: arena, radius and thickness sane; every wall of non-zero length inside the
     arena; at least one start; every start and the goal inside the arena and at least the
-    robot's clearance from every wall box; every start can reach the goal region (A*).
+    robot's clearance from every wall box; every start can reach the goal region (A*
+    within ``max_nodes`` lattice nodes).
     """
     x0, x1, y0, y1 = world.arena
     if not (x0 < x1 and y0 < y1):
@@ -197,7 +199,7 @@ def validate(world: World, footprint: Footprint, step: float = RobotConfig.step)
                              f"inside the robot's clearance of {footprint.clearance:g} m")
     for i, s in enumerate(world.starts):
         try:
-            min_actions(world, s, footprint, step)
+            min_actions(world, s, footprint, step, max_nodes=max_nodes)
         except WorldError:
             raise WorldError(f"start {i + 1} ({s[0]:g}, {s[1]:g}) cannot reach the goal "
                              f"for this robot") from None
