@@ -78,7 +78,7 @@ def test_walls_share_collision_shapes_and_block_the_robot():
     world = cluttered_world(20, seed=1)
     with Simulator(world, RobotConfig(shape="body")) as sim:
         assert len(sim.scene._shapes) == 3  # 2.2 m, 3.0 m and 0.25 m boxes
-        assert sim.client.getNumJoints(sim.scene.walls) == 24
+        assert len(sim.scene.walls) == 24
         # The kinematic body pushed into the middle of a wall touches it (the robot's own
         # move: Simulator.step would drive only the room the mask sees, here none).
         x, y = 0.5 * (world.walls[0, :2] + world.walls[0, 2:])

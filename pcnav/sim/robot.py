@@ -76,11 +76,6 @@ def wrap(angle: float) -> float:
     return math.remainder(angle, TWO_PI)
 
 
-def count_contacts(points) -> int:
-    """Contact points that touch or penetrate (Bullet also lists near misses, distance > 0)."""
-    return sum(1 for p in points if p[8] <= 0.0)
-
-
 def _toward(speed: float, goal: float, max_increase: float) -> float:
     """``goal`` if it is slower than ``speed`` (or reverses it), else at most max_increase more."""
     if goal * speed <= 0.0 or abs(goal) <= abs(speed):
@@ -154,7 +149,7 @@ class DynamicRobot:
         self._step = client.stepSimulation
         self._motors = client.setJointMotorControlArray
         self._joints = client.getJointStates
-        self._contacts = client.getContactPoints
+        self._wall_contacts = scene.wall_contacts
         self._base = client.getBasePositionAndOrientation
         self.reset((0.0, 0.0), 0.0)
 
@@ -199,7 +194,7 @@ class DynamicRobot:
         else:
             self.odometry.update(left[0], right[0])
         self._wheel_speeds = (left[1], right[1])
-        return count_contacts(self._contacts(self.body, self.scene.walls))
+        return self._wall_contacts(self.body)
 
     def _measure(self, phi_left: float, phi_right: float) -> list[float]:
         """The encoders' wheel angles (rad): each true increment, divided by its slip
@@ -324,7 +319,7 @@ class KinematicRobot:
         self._orientations = [yaw_quaternion(h) for h in self._headings]
         self._place = client.resetBasePositionAndOrientation
         self._detect = client.performCollisionDetection
-        self._contacts = client.getContactPoints
+        self._wall_contacts = scene.wall_contacts
         self.reset((0.0, 0.0), 0.0)
 
     def reset(self, xy, heading: float = 0.0, rng: np.random.Generator | None = None) -> None:
@@ -343,7 +338,7 @@ class KinematicRobot:
         self.heading = self._headings[action]
         self._place(self.body, [self.x, self.y, self._z], self._orientations[action])
         self._detect()
-        return count_contacts(self._contacts(self.body, self.scene.walls))
+        return self._wall_contacts(self.body)
 
     def pose(self) -> np.ndarray:
         """(3,) exact pose x, y, heading."""

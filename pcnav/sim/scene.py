@@ -3,9 +3,10 @@
 Every wall (the four boundary walls too) is a box ``world.wall_thickness`` wide and
 ``robot.wall_height`` tall, centred on its segment, the rectangle that
 :func:`pcnav.geometry.wall_edges` describes, so that the ray-cast mask and the
-planner apply one rule. Walls of equal length share one collision shape, and all
-walls of a world are the links of ONE static body, so that a world swap removes one
-body and wall contacts are read with one call.
+planner apply one rule. Walls of equal length share one collision shape. The floor
+and every wall are static bodies in maximal coordinates (plain Bullet rigid bodies):
+as links of one static multibody the walls went through the articulated-body
+dynamics at every physics step, a third of a dynamic step's time with 24 walls.
 
 Collision filter groups keep the mask's rays on the walls: rays see only
 ``WALL_GROUP``, so they never report the robot (even when they start inside it) nor
@@ -82,9 +83,9 @@ def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
 class Scene:
     """Floor and walls in one client; ``load_world`` swaps the walls for another world's.
 
-    client: the simulator's BulletClient; robot: gives the wall height and time step.
-    ``walls`` is the body id of the current walls (link i = segment i of
-    ``world.segments()``).
+    client: the simulator's BulletClient; robot: gives the wall height and the physics
+    parameters. ``walls`` holds the body ids of the current walls (wall i = segment i
+    of ``world.segments()``).
     """
 
     def __init__(self, client: BulletClient, robot: RobotConfig):
@@ -95,13 +96,21 @@ class Scene:
                                          numSolverIterations=robot.solver_iterations,
                                          deterministicOverlappingPairs=1,
                                          enableConeFriction=0)  # cone friction lets wheels slip
-        self.floor = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
+        self.floor = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE),
+                                            useMaximalCoordinates=True)
         client.changeDynamics(self.floor, -1, lateralFriction=FLOOR_FRICTION)
         client.setCollisionFilterGroupMask(self.floor, -1, FLOOR_GROUP, ROBOT_GROUP)
         self._gui = client.getConnectionInfo()["connectionMethod"] == pybullet.GUI
         self._shapes: dict[tuple[float, float], tuple[int, int]] = {}
-        self.walls: int | None = None
+        self._contacts = client.getContactPoints
+        self.walls: list[int] = []
         self.world: World | None = None
+
+    def wall_contacts(self, body: int) -> int:
+        """Contact points between ``body`` and the walls that touch or penetrate (Bullet
+        also lists near misses, distance > 0); the floor's are not counted."""
+        floor = self.floor
+        return sum(1 for p in self._contacts(body) if p[2] != floor and p[8] <= 0.0)
 
     def _shape(self, length: float, thickness: float) -> tuple[int, int]:
         """Collision (and, with a GUI, visual) box shape of one wall size, made once."""
@@ -118,25 +127,19 @@ class Scene:
     def load_world(self, world: World) -> None:
         """Replace the walls by ``world``'s; shapes no longer used are freed."""
         c = self.client
-        if self.walls is not None:
-            c.removeBody(self.walls)
+        for body in self.walls:
+            c.removeBody(body)
         centres, yaws, lengths = wall_boxes(world)
         shapes = [self._shape(length, world.wall_thickness) for length in lengths]
-        n = len(shapes)
         z = 0.5 * self.wall_height
-        self.walls = c.createMultiBody(
-            baseMass=0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1,
-            basePosition=[0, 0, 0], baseOrientation=[0, 0, 0, 1],
-            linkMasses=[0] * n, linkCollisionShapeIndices=[s[0] for s in shapes],
-            linkVisualShapeIndices=[s[1] for s in shapes],
-            linkPositions=[[x, y, z] for x, y in centres.tolist()],
-            linkOrientations=[yaw_quaternion(a) for a in yaws.tolist()],
-            linkInertialFramePositions=[[0, 0, 0]] * n,
-            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
-            linkParentIndices=[0] * n, linkJointTypes=[pybullet.JOINT_FIXED] * n,
-            linkJointAxis=[[0, 0, 1]] * n)
-        for link in range(n):
-            c.setCollisionFilterGroupMask(self.walls, link, WALL_GROUP, ROBOT_GROUP)
+        self.walls = []
+        for (collision, visual), (x, y), yaw in zip(shapes, centres.tolist(), yaws.tolist(),
+                                                    strict=True):
+            body = c.createMultiBody(0, collision, visual, basePosition=[x, y, z],
+                                     baseOrientation=yaw_quaternion(yaw),
+                                     useMaximalCoordinates=True)
+            c.setCollisionFilterGroupMask(body, -1, WALL_GROUP, ROBOT_GROUP)
+            self.walls.append(body)
         used = set(shapes)
         for key, pair in list(self._shapes.items()):
             if pair not in used:
