@@ -153,6 +153,9 @@ class RobotConfig:
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
                                   min=0.0)
+    contact_margin: float = param(
+        0.05, "dynamic: an action reads wall contacts from the walls within body_radius + "
+        "its distance + this of its start (m); the body cannot reach the others", min=0.0)
     # Odometry noise (dynamic motion only; the kinematic robot refuses it). 0: none.
     wheel_slip: float = param(
         0.0, "dynamic: relative std of each wheel's slip, drawn per wheel once per action: "

@@ -146,3 +146,18 @@ def test_urdf_is_found_and_its_absence_is_reported(monkeypatch, tmp_path):
     monkeypatch.setattr(pcnav, "__file__", str(tmp_path / "pcnav" / "__init__.py"))
     with pytest.raises(PcnavError, match="robot URDF not found"):
         robot_module.urdf_path()
+
+
+def test_walls_near_are_those_within_reach():
+    world = World("w", ARENA, np.array([[0.0, 0.0, 0.0, 0.25]]), np.zeros((0, 2)),
+                  np.zeros(2), 0.1, 0.01)
+    with Simulator(world, RobotConfig(shape="body")) as sim:
+        walls = sim.scene.walls  # boundary south, east, north, west, then the interior wall
+        # 0.2 m east of the interior wall's centre line: its face is 0.195 m away.
+        assert sim.scene.walls_near((0.2, 0.1), 0.196) == [walls[4]]
+        assert sim.scene.walls_near((0.2, 0.1), 0.194) == []
+        # Beyond its end: 0.2 m to the segment, less half the thickness (a bound that
+        # never misses a wall; the box's end face is 0.2 m away).
+        assert sim.scene.walls_near((0.0, 0.45), 0.194) == []
+        assert sim.scene.walls_near((0.0, 0.45), 0.196) == [walls[4]]
+        assert sim.scene.walls_near((1.0, -1.4), 0.1) == [walls[0], walls[1]]

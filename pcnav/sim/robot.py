@@ -149,8 +149,9 @@ class DynamicRobot:
         self._step = client.stepSimulation
         self._motors = client.setJointMotorControlArray
         self._joints = client.getJointStates
-        self._wall_contacts = scene.wall_contacts
+        self._contacts = client.getContactPoints
         self._base = client.getBasePositionAndOrientation
+        self._near_walls: list[int] = []  # the walls this action can reach
         self.reset((0.0, 0.0), 0.0)
 
     def reset(self, xy, heading: float = 0.0, rng: np.random.Generator | None = None) -> None:
@@ -169,8 +170,9 @@ class DynamicRobot:
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         for j in self.wheels:
             c.resetJointState(self.body, j, 0.0, 0.0)
+        self._targets = [0.0, 0.0]  # wheel speeds the motors were last given (rad/s)
         self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
-                     targetVelocities=[0.0, 0.0], forces=self._forces)
+                     targetVelocities=self._targets, forces=self._forces)
         self.odometry.reset(x, y, heading, 0.0, 0.0)
         self._v = self._w = 0.0
         # Noise state: this action's slip factors, the last true and measured wheel angles.
@@ -179,14 +181,17 @@ class DynamicRobot:
         self._measured_angles = [0.0, 0.0]
 
     def _physics_step(self, v: float, w: float) -> int:
-        """Command forward speed v (m/s) and turn rate w (rad/s) for one step; wall contacts."""
+        """Command forward speed v (m/s) and turn rate w (rad/s) for one step; contact points
+        with the walls within reach (touching or penetrating)."""
         half = 0.5 * w * self.axle_length
         r = self.wheel_radius
         targets = [(v - half) / r, (v + half) / r]
         if self.noisy:
             targets = [targets[0] * self._slip[0], targets[1] * self._slip[1]]
-        self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
-                     targetVelocities=targets, forces=self._forces)
+        if targets != self._targets:  # the motors keep their targets between steps
+            self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
+                         targetVelocities=targets, forces=self._forces)
+            self._targets = targets
         self._step()
         left, right = self._joints(self.body, self.wheels)
         if self.noisy:
@@ -194,7 +199,10 @@ class DynamicRobot:
         else:
             self.odometry.update(left[0], right[0])
         self._wheel_speeds = (left[1], right[1])
-        return self._wall_contacts(self.body)
+        contacts = 0
+        for wall in self._near_walls:
+            contacts += sum(1 for p in self._contacts(self.body, wall) if p[8] <= 0.0)
+        return contacts
 
     def _measure(self, phi_left: float, phi_right: float) -> list[float]:
         """The encoders' wheel angles (rad): each true increment, divided by its slip
@@ -236,6 +244,10 @@ class DynamicRobot:
         """
         cfg, odo = self.cfg, self.odometry
         target = float(HEADINGS[action])
+        distance = cfg.step if distance is None else distance
+        # Bullet is asked for contacts only with the walls the body can reach in this action.
+        self._near_walls = self.scene.walls_near(
+            self.true_xy(), self.cfg.body_radius + distance + cfg.contact_margin)
         contacts, steps = 0, self._max_steps
         if self.noisy:
             self._draw_slip()
@@ -252,7 +264,6 @@ class DynamicRobot:
         # Drive: the same braking profile along the heading, holding the heading.
         x0, y0 = odo.x, odo.y
         ux, uy = math.cos(target), math.sin(target)
-        distance = cfg.step if distance is None else distance
         while steps > 0:
             remaining = distance - ((odo.x - x0) * ux + (odo.y - y0) * uy)
             if remaining < cfg.drive_tolerance:

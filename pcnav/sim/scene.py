@@ -106,6 +106,16 @@ class Scene:
         self.walls: list[int] = []
         self.world: World | None = None
 
+    def walls_near(self, xy, reach: float) -> list[int]:
+        """Bodies of the walls within ``reach`` of point ``xy`` (m), by a bound that never
+        misses one: the distance to the wall's segment less half its thickness."""
+        if not self.walls:
+            return []
+        offset = np.array([xy[0], xy[1]]) - self._starts
+        along = np.clip((offset * self._spans).sum(axis=1) / self._lengths2, 0.0, 1.0)
+        centre_line = np.hypot(*(offset - along[:, None] * self._spans).T)
+        return [self.walls[k] for k in np.flatnonzero(centre_line - self._half_thickness <= reach)]
+
     def wall_contacts(self, body: int) -> int:
         """Contact points between ``body`` and the walls that touch or penetrate (Bullet
         also lists near misses, distance > 0); the floor's are not counted."""
@@ -145,4 +155,8 @@ class Scene:
             if pair not in used:
                 c.removeCollisionShape(pair[0])
                 del self._shapes[key]
+        segments = world.segments()
+        self._starts, self._spans = segments[:, :2], segments[:, 2:] - segments[:, :2]
+        self._lengths2 = np.maximum((self._spans ** 2).sum(axis=1), 1e-300)
+        self._half_thickness = 0.5 * world.wall_thickness
         self.world = world
