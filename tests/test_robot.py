@@ -9,7 +9,7 @@ from test_scene import cluttered_world, free_positions
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError
 from pcnav.geometry import HEADINGS, Footprint, free_distances, wall_edges
-from pcnav.sim.robot import Odometry, urdf_dimensions, urdf_path
+from pcnav.sim.robot import Odometry, braking_speed, urdf_dimensions, urdf_path
 from pcnav.sim.simulator import Simulator
 
 DYNAMIC = RobotConfig(motion="dynamic", shape="body")
@@ -157,3 +157,14 @@ def test_driving_into_a_wall_is_counted():
         assert not sim.action_mask()[0]
         assert sim.step(0) == 0  # a blocked action drives only the room it has: none here
         assert sim.robot.execute(0) > 0  # the full step would push into the wall: counted
+
+
+def test_braking_speed_stops_within_the_distance_in_steps():
+    cases = [(0.08, 3.0, 1 / 60), (math.pi, 120.0, 1 / 240), (1e-4, 3.0, 0.1)]
+    for distance, deceleration, dt in cases:
+        u, covered = braking_speed(distance, deceleration, dt), 0.0
+        while u > 1e-12:  # brake by deceleration * dt per step
+            covered += u * dt
+            u = max(u - deceleration * dt, 0.0)
+        assert covered == pytest.approx(distance, rel=0.05, abs=deceleration * dt * dt)
+    assert braking_speed(0.08, 3.0, 1e-9) == pytest.approx(math.sqrt(2 * 3.0 * 0.08))

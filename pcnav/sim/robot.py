@@ -84,6 +84,18 @@ def _toward(speed: float, goal: float, max_increase: float) -> float:
     return math.copysign(min(abs(goal), abs(speed) + max_increase), goal)
 
 
+def braking_speed(distance: float, deceleration: float, dt: float) -> float:
+    """The fastest speed that braking by ``deceleration`` * dt per control step of dt (s)
+    still stops within ``distance``: u with dt (u + (u - a dt) + ... + a dt) = distance,
+    u = a dt (sqrt(1/4 + 2 d / (a dt^2)) - 1/2); sqrt(2 a d) as dt -> 0.
+
+    The continuous sqrt(2 a d) overshoots between steps and ends the move at a speed a
+    single step then has to kill, a jolt that makes the wheels slip.
+    """
+    step = deceleration * dt
+    return step * (math.sqrt(0.25 + 2.0 * distance / (step * dt)) - 0.5)
+
+
 class Odometry:
     """Dead reckoning from the wheel joint angles (radians), pose in metres and radians.
 
@@ -256,9 +268,8 @@ class DynamicRobot:
             error = wrap(target - odo.heading)
             if abs(error) < cfg.turn_tolerance:
                 break
-            w_goal = math.copysign(min(cfg.max_turn_rate,
-                                       math.sqrt(2 * cfg.max_turn_acceleration * abs(error))),
-                                   error)
+            w_goal = math.copysign(min(cfg.max_turn_rate, braking_speed(
+                abs(error), cfg.max_turn_acceleration, cfg.time_step)), error)
             contacts += self._physics_step(*self._command(0.0, w_goal))
             steps -= 1
         # Drive: the same braking profile along the heading, holding the heading.
@@ -268,7 +279,8 @@ class DynamicRobot:
             remaining = distance - ((odo.x - x0) * ux + (odo.y - y0) * uy)
             if remaining < cfg.drive_tolerance:
                 break
-            v_goal = min(cfg.max_speed, math.sqrt(2 * cfg.max_acceleration * remaining))
+            v_goal = min(cfg.max_speed,
+                         braking_speed(remaining, cfg.max_acceleration, cfg.time_step))
             w_goal = min(max(cfg.heading_gain * wrap(target - odo.heading),
                              -cfg.max_turn_rate), cfg.max_turn_rate)
             contacts += self._physics_step(*self._command(v_goal, w_goal))
