@@ -131,18 +131,30 @@ class RobotConfig:
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
     # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
-    time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
+    time_step: float = param(
+        1 / 60, "physics time step = control period (s); 1/60 with the settings below slips "
+        "as little as 1/240 did with Bullet's defaults, in a quarter of the steps", min=0.0)
     solver_iterations: int = param(
-        30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
-        "heading per action, which odometry cannot see; 30: ~0.01 deg)", min=1)
+        80, "PyBullet constraint-solver iterations per step (at 1/60 s: 30 let the wheels slip "
+        "2x more, 100 ~0.8x), which odometry cannot see", min=1)
+    constraint_solver: Literal["dantzig", "sequential-impulse"] = param(
+        "dantzig", "PyBullet's constraint solver: 'dantzig' (an exact LCP solve, Bullet's "
+        "iterations only where it fails: 3x less wheel slip than 'sequential-impulse', "
+        "Bullet's default, at the same iterations)")
+    contact_breaking_threshold: float = param(
+        0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
+        "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
+        "fights the wheel's own; one setting for all clients of a process", min=0.0)
     wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
                                 min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
     max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
                                     min=0.0)
-    max_turn_rate: float = param(8.0, "top turn rate (rad/s)", min=0.0)
-    max_turn_acceleration: float = param(60.0, "turn acceleration and braking limit (rad/s^2)",
-                                         min=0.0)
+    max_turn_rate: float = param(12.0, "top turn rate (rad/s)", min=0.0)
+    max_turn_acceleration: float = param(
+        120.0, "turn acceleration and braking limit (rad/s^2); the wheels then push 1.3 N "
+        "each, half what their friction holds (forward, 3 m/s^2 is half of what tips the "
+        "body onto its back)", min=0.0)
     heading_gain: float = param(10.0, "while driving: turn rate per radian of heading error (1/s)",
                                 min=0.0)
     turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",

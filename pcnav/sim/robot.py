@@ -7,7 +7,7 @@ metres and radians, heading in [-pi, pi].
 
 The dynamic robot is ``robots/pcnav_diffdrive.urdf``: two driven wheels and one
 frictionless caster. Its wheels are velocity-controlled at every physics step
-(``robot.time_step``, 240 Hz), closed loop on its own odometry, which integrates the
+(``robot.time_step``, 60 Hz), closed loop on its own odometry, which integrates the
 wheel joint angles (dead reckoning); its wheel radius, axle length and body radius
 are read from the URDF. Odometry noise ([robot] wheel_slip, encoder_noise; off by
 default) makes the odometry drift from the true pose: wheel slip scales each wheel's

@@ -58,6 +58,10 @@ FLOOR_GROUP = 0b010
 WALL_GROUP = 0b100
 """Collision filter group of the walls; the mask's rays see this group only."""
 
+SOLVERS = {"dantzig": pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
+           "sequential-impulse": pybullet.CONSTRAINT_SOLVER_LCP_SI}
+"""PyBullet's constraintSolverType of each [robot] constraint_solver."""
+
 FLOOR_FRICTION = 1.0
 """Bullet multiplies two bodies' frictions: 1 keeps the URDF's coefficients as they are."""
 
@@ -92,10 +96,13 @@ class Scene:
         self.client = client
         self.wall_height = robot.wall_height
         client.setGravity(0.0, 0.0, -9.81)
-        client.setPhysicsEngineParameter(fixedTimeStep=robot.time_step,
-                                         numSolverIterations=robot.solver_iterations,
-                                         deterministicOverlappingPairs=1,
-                                         enableConeFriction=0)  # cone friction lets wheels slip
+        with silenced_stdout():  # Bullet announces a change of solver
+            client.setPhysicsEngineParameter(
+                fixedTimeStep=robot.time_step, numSolverIterations=robot.solver_iterations,
+                constraintSolverType=SOLVERS[robot.constraint_solver],
+                contactBreakingThreshold=robot.contact_breaking_threshold,
+                deterministicOverlappingPairs=1,
+                enableConeFriction=0)  # cone friction lets the wheels slip
         self.floor = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE),
                                             useMaximalCoordinates=True)
         client.changeDynamics(self.floor, -1, lateralFriction=FLOOR_FRICTION)
