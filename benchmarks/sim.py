@@ -1,8 +1,15 @@
 """Simulator speed: actions per second (mask + move + pose), kinematic and dynamic, and masks.
 
-Usage: python benchmarks/sim.py [--json]. Random free actions from start 1 of a world of
-20 random walls (``generate_world(20, seed=0)``, MODEL.md section 1); targets on one core:
-kinematic >= 10,000 actions/s, dynamic >= 200 actions/s.
+Usage: python benchmarks/sim.py [--json] [--levers]. Random free actions from start 1 of a
+world of 20 random walls (``generate_world(20, seed=0)``, MODEL.md section 1); targets on
+one core: kinematic >= 10,000 actions/s, dynamic >= 600 actions/s. The kinematic point
+robot is the baseline of the same run. Time is the process's CPU time, what one core
+spends whatever else the machine runs (on an idle machine, the wall time).
+
+``dynamic_previous_physics`` runs the dynamic robot with the physics settings pcnav had
+before (240 Hz, Bullet's sequential-impulse solver at 30 iterations, Bullet's contact
+breaking threshold, turns at 8 rad/s and 60 rad/s^2); ``--levers`` also runs it with
+each of today's settings undone on its own, to show what each one buys.
 """
 
 from __future__ import annotations
@@ -17,48 +24,66 @@ from pcnav.config import RobotConfig
 from pcnav.sim.simulator import Simulator
 from pcnav.sim.worldgen import generate_world
 
+LEVERS = {
+    "240_hz": {"time_step": 1 / 240, "solver_iterations": 30},
+    "sequential_impulse": {"constraint_solver": "sequential-impulse"},
+    "contact_breaking_0.02": {"contact_breaking_threshold": 0.02},
+    "slow_turns": {"max_turn_rate": 8.0, "max_turn_acceleration": 60.0},
+}
+"""Today's dynamic settings, each with the value it had before (RobotConfig overrides)."""
+
+PREVIOUS_PHYSICS = {k: v for lever in LEVERS.values() for k, v in lever.items()}
+
+
+def dynamic(**overrides) -> RobotConfig:
+    return RobotConfig(motion="dynamic", shape="body", **overrides)
+
 
 def actions_per_second(robot: RobotConfig, n: int, world) -> float:
     rng = np.random.default_rng(0)
     with Simulator(world, robot) as sim:
         sim.reset(world.starts[0])
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(n):
             mask = sim.action_mask()
             free = np.flatnonzero(mask)
             sim.step(int(free[rng.integers(len(free))]))
             sim.pose()
-        return n / (time.perf_counter() - t0)
+        return n / (time.process_time() - t0)
 
 
 def masks_per_second(robot: RobotConfig, n: int, world) -> float:
     with Simulator(world, robot) as sim:
         sim.reset(world.starts[0])
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(n):
             sim.action_mask()
-        return n / (time.perf_counter() - t0)
+        return n / (time.process_time() - t0)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="last line: one JSON object")
+    parser.add_argument("--levers", action="store_true",
+                        help="also the dynamic robot with each setting undone on its own")
     args = parser.parse_args()
     world = generate_world(20, seed=0)
     result = {
         "kinematic_actions_per_s": actions_per_second(RobotConfig(), 20_000, world),
         "kinematic_body_actions_per_s": actions_per_second(RobotConfig(shape="body"), 20_000,
                                                            world),
-        "dynamic_actions_per_s": actions_per_second(
-            RobotConfig(motion="dynamic", shape="body"), 300, world),
-        # The price of the default 30 solver iterations (10 let the wheels slip 10x more).
-        "dynamic_10_iterations_actions_per_s": actions_per_second(
-            RobotConfig(motion="dynamic", shape="body", solver_iterations=10), 300, world),
-        "masks_per_s": masks_per_second(RobotConfig(shape="body"), 20_000, world),
-        "point_masks_per_s": masks_per_second(RobotConfig(), 20_000, world),
+        "dynamic_actions_per_s": actions_per_second(dynamic(), 1000, world),
+        "dynamic_previous_physics_actions_per_s": actions_per_second(
+            dynamic(**PREVIOUS_PHYSICS), 300, world),
     }
+    if args.levers:
+        for name, overrides in LEVERS.items():
+            result[f"dynamic_without_{name}_actions_per_s"] = actions_per_second(
+                dynamic(**overrides), 300, world)
+    result["masks_per_s"] = masks_per_second(RobotConfig(shape="body"), 20_000, world)
+    result["point_masks_per_s"] = masks_per_second(RobotConfig(), 20_000, world)
     for key, value in result.items():
-        print(f"{key:36s} {value:12,.0f}")
+        print(f"{key:48s} {value:12,.0f}")
     if args.json:
         print(json.dumps({k: round(v, 1) for k, v in result.items()}))
 
