@@ -132,15 +132,16 @@ class RobotConfig:
         min=0.0)
     # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
     time_step: float = param(
-        1 / 60, "physics time step = control period (s); 1/60 with the settings below slips "
-        "as little as 1/240 did with Bullet's defaults, in a quarter of the steps", min=0.0)
+        1 / 60, "physics time step = control period (s); at 1/60 with the settings below the "
+        "wheels slip ~0.03 deg of heading per action, as at 1/240 with Bullet's defaults, in "
+        "a quarter of the steps", min=0.0)
     solver_iterations: int = param(
         80, "PyBullet constraint-solver iterations per step (at 1/60 s: 30 let the wheels slip "
         "2x more, 100 ~0.8x), which odometry cannot see", min=1)
     constraint_solver: Literal["dantzig", "sequential-impulse"] = param(
-        "dantzig", "PyBullet's constraint solver: 'dantzig' (an exact LCP solve, Bullet's "
-        "iterations only where it fails: 3x less wheel slip than 'sequential-impulse', "
-        "Bullet's default, at the same iterations)")
+        "dantzig", "PyBullet's constraint solver: 'dantzig' (Bullet's MLCP solver with "
+        "Dantzig's pivoting method) or 'sequential-impulse' (Bullet's default; at 1/240 s "
+        "and 30 iterations its wheels slip 3x more)")
     contact_breaking_threshold: float = param(
         0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
         "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
