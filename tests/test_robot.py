@@ -1,6 +1,7 @@
 """The robot: odometry equations, kinematic moves, dynamic actions, drift and contacts."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -168,3 +169,18 @@ def test_braking_speed_stops_within_the_distance_in_steps():
             u = max(u - deceleration * dt, 0.0)
         assert covered == pytest.approx(distance, rel=0.05, abs=deceleration * dt * dt)
     assert braking_speed(0.08, 3.0, 1e-9) == pytest.approx(math.sqrt(2 * 3.0 * 0.08))
+
+
+def test_the_physics_settings_reach_bullet():
+    # Each setting changes the simulated motion, and each still gives a full, straight step.
+    ends = []
+    for overrides in [{}, {"constraint_solver": "sequential-impulse"},
+                      {"contact_breaking_threshold": 0.02}, {"time_step": 1 / 240}]:
+        with Simulator(OPEN, replace(DYNAMIC, **overrides)) as sim:
+            sim.reset((0.0, 0.0))
+            assert sim.step(2) == 0
+            x, y, heading = sim.true_pose()
+            assert math.hypot(x, y) == pytest.approx(0.08, abs=0.005)
+            assert math.degrees(abs(angle_error(heading, HEADINGS[2]))) < 2.0
+            ends.append((x, y, heading))
+    assert len(set(ends)) == len(ends)
