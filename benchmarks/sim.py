@@ -6,10 +6,12 @@ one core: kinematic >= 10,000 actions/s, dynamic >= 600 actions/s. The kinematic
 robot is the baseline of the same run. Time is the process's CPU time, what one core
 spends whatever else the machine runs (on an idle machine, the wall time).
 
-``dynamic_previous_physics`` runs the dynamic robot with the physics settings pcnav had
-before (240 Hz, Bullet's sequential-impulse solver at 30 iterations, Bullet's contact
-breaking threshold, turns at 8 rad/s and 60 rad/s^2); ``--levers`` also runs it with
-each of today's settings undone on its own, to show what each one buys.
+Each dynamic figure comes with the odometry's drift (mm) after its 1,000 actions: a
+faster robot that loses its odometry is not faster. ``dynamic_previous_physics`` runs
+the dynamic robot with the physics settings pcnav had before (240 Hz, Bullet's
+sequential-impulse solver at 30 iterations, Bullet's contact breaking threshold, turns
+at 8 rad/s and 60 rad/s^2); ``--levers`` also runs it with each of today's settings
+undone on its own, to show what each one buys.
 """
 
 from __future__ import annotations
@@ -40,6 +42,11 @@ def dynamic(**overrides) -> RobotConfig:
 
 
 def actions_per_second(robot: RobotConfig, n: int, world) -> float:
+    return run_actions(robot, n, world)[0]
+
+
+def run_actions(robot: RobotConfig, n: int, world) -> tuple[float, float]:
+    """Actions per second of n random free actions, and the odometry's drift then (mm)."""
     rng = np.random.default_rng(0)
     with Simulator(world, robot) as sim:
         sim.reset(world.starts[0])
@@ -49,7 +56,8 @@ def actions_per_second(robot: RobotConfig, n: int, world) -> float:
             free = np.flatnonzero(mask)
             sim.step(int(free[rng.integers(len(free))]))
             sim.pose()
-        return n / (time.process_time() - t0)
+        rate = n / (time.process_time() - t0)
+        return rate, 1000.0 * float(np.hypot(*(sim.true_pose() - sim.pose())[:2]))
 
 
 def masks_per_second(robot: RobotConfig, n: int, world) -> float:
@@ -72,10 +80,12 @@ def main() -> None:
         "kinematic_actions_per_s": actions_per_second(RobotConfig(), 20_000, world),
         "kinematic_body_actions_per_s": actions_per_second(RobotConfig(shape="body"), 20_000,
                                                            world),
-        "dynamic_actions_per_s": actions_per_second(dynamic(), 1000, world),
-        "dynamic_previous_physics_actions_per_s": actions_per_second(
-            dynamic(**PREVIOUS_PHYSICS), 300, world),
     }
+    for name, robot in [("dynamic", dynamic()),
+                        ("dynamic_previous_physics", dynamic(**PREVIOUS_PHYSICS))]:
+        rate, drift = run_actions(robot, 1000, world)
+        result[f"{name}_actions_per_s"] = rate
+        result[f"{name}_drift_mm"] = drift  # odometry vs true position after the 1,000
     if args.levers:
         for name, overrides in LEVERS.items():
             result[f"dynamic_without_{name}_actions_per_s"] = actions_per_second(
