@@ -7,7 +7,7 @@ metres and radians, heading in [-pi, pi].
 
 The dynamic robot is ``robots/pcnav_diffdrive.urdf``: two driven wheels and one
 frictionless caster. Its wheels are velocity-controlled at every physics step
-(``robot.time_step``, 240 Hz), closed loop on its own odometry, which integrates the
+(``robot.time_step``, 60 Hz), closed loop on its own odometry, which integrates the
 wheel joint angles (dead reckoning); its wheel radius, axle length and body radius
 are read from the URDF. Odometry noise ([robot] wheel_slip, encoder_noise; off by
 default) makes the odometry drift from the true pose: wheel slip scales each wheel's
@@ -49,17 +49,24 @@ def wrap(angle: float) -> float:
     return math.remainder(angle, TWO_PI)
 
 
-def count_contacts(points) -> int:
-    """Contact points that touch or penetrate (Bullet also lists near misses, distance > 0)."""
-    return sum(1 for p in points if p[8] <= 0.0)
-
-
 def _toward(speed: float, goal: float, max_increase: float) -> float:
     """``goal`` if it is slower than ``speed`` (or reverses it), else at most max_increase more."""
     if goal * speed <= 0.0 or abs(goal) <= abs(speed):
         return goal if goal * speed > 0.0 or abs(goal) <= max_increase else math.copysign(
             max_increase, goal)
     return math.copysign(min(abs(goal), abs(speed) + max_increase), goal)
+
+
+def braking_speed(distance: float, deceleration: float, dt: float) -> float:
+    """The fastest speed that braking by ``deceleration`` * dt per control step of dt (s)
+    still stops within ``distance``: u with dt (u + (u - a dt) + ... + a dt) = distance,
+    u = a dt (sqrt(1/4 + 2 d / (a dt^2)) - 1/2); sqrt(2 a d) as dt -> 0.
+
+    The continuous sqrt(2 a d) overshoots between steps and ends the move at a speed a
+    single step then has to kill, a jolt that makes the wheels slip.
+    """
+    step = deceleration * dt
+    return step * (math.sqrt(0.25 + 2.0 * distance / (step * dt)) - 0.5)
 
 
 class Odometry:
@@ -129,6 +136,7 @@ class DynamicRobot:
         self._joints = client.getJointStates
         self._contacts = client.getContactPoints
         self._base = client.getBasePositionAndOrientation
+        self._near_walls: list[int] = []  # the walls this action can reach
         self.reset((0.0, 0.0), 0.0)
 
     def reset(self, xy, heading: float = 0.0, rng: np.random.Generator | None = None) -> None:
@@ -147,8 +155,9 @@ class DynamicRobot:
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         for j in self.wheels:
             c.resetJointState(self.body, j, 0.0, 0.0)
+        self._targets = [0.0, 0.0]  # wheel speeds the motors were last given (rad/s)
         self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
-                     targetVelocities=[0.0, 0.0], forces=self._forces)
+                     targetVelocities=self._targets, forces=self._forces)
         self.odometry.reset(x, y, heading, 0.0, 0.0)
         self._v = self._w = 0.0
         # Noise state: this action's slip factors, the last true and measured wheel angles.
@@ -157,14 +166,17 @@ class DynamicRobot:
         self._measured_angles = [0.0, 0.0]
 
     def _physics_step(self, v: float, w: float) -> int:
-        """Command forward speed v (m/s) and turn rate w (rad/s) for one step; wall contacts."""
+        """Command forward speed v (m/s) and turn rate w (rad/s) for one step; contact points
+        with the walls within reach (touching or penetrating)."""
         half = 0.5 * w * self.axle_length
         r = self.wheel_radius
         targets = [(v - half) / r, (v + half) / r]
         if self.noisy:
             targets = [targets[0] * self._slip[0], targets[1] * self._slip[1]]
-        self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
-                     targetVelocities=targets, forces=self._forces)
+        if targets != self._targets:  # the motors keep their targets between steps
+            self._motors(self.body, self.wheels, pybullet.VELOCITY_CONTROL,
+                         targetVelocities=targets, forces=self._forces)
+            self._targets = targets
         self._step()
         left, right = self._joints(self.body, self.wheels)
         if self.noisy:
@@ -172,7 +184,10 @@ class DynamicRobot:
         else:
             self.odometry.update(left[0], right[0])
         self._wheel_speeds = (left[1], right[1])
-        return count_contacts(self._contacts(self.body, self.scene.walls))
+        contacts = 0
+        for wall in self._near_walls:
+            contacts += sum(1 for p in self._contacts(self.body, wall) if p[8] <= 0.0)
+        return contacts
 
     def _measure(self, phi_left: float, phi_right: float) -> list[float]:
         """The encoders' wheel angles (rad): each true increment, divided by its slip
@@ -214,6 +229,10 @@ class DynamicRobot:
         """
         cfg, odo = self.cfg, self.odometry
         target = float(HEADINGS[action])
+        distance = cfg.step if distance is None else distance
+        # Bullet is asked for contacts only with the walls the body can reach in this action.
+        self._near_walls = self.scene.walls_near(
+            self.true_xy(), self.cfg.body_radius + distance + cfg.contact_margin)
         contacts, steps = 0, self._max_steps
         if self.noisy:
             self._draw_slip()
@@ -222,20 +241,19 @@ class DynamicRobot:
             error = wrap(target - odo.heading)
             if abs(error) < cfg.turn_tolerance:
                 break
-            w_goal = math.copysign(min(cfg.max_turn_rate,
-                                       math.sqrt(2 * cfg.max_turn_acceleration * abs(error))),
-                                   error)
+            w_goal = math.copysign(min(cfg.max_turn_rate, braking_speed(
+                abs(error), cfg.max_turn_acceleration, cfg.time_step)), error)
             contacts += self._physics_step(*self._command(0.0, w_goal))
             steps -= 1
         # Drive: the same braking profile along the heading, holding the heading.
         x0, y0 = odo.x, odo.y
         ux, uy = math.cos(target), math.sin(target)
-        distance = cfg.step if distance is None else distance
         while steps > 0:
             remaining = distance - ((odo.x - x0) * ux + (odo.y - y0) * uy)
             if remaining < cfg.drive_tolerance:
                 break
-            v_goal = min(cfg.max_speed, math.sqrt(2 * cfg.max_acceleration * remaining))
+            v_goal = min(cfg.max_speed,
+                         braking_speed(remaining, cfg.max_acceleration, cfg.time_step))
             w_goal = min(max(cfg.heading_gain * wrap(target - odo.heading),
                              -cfg.max_turn_rate), cfg.max_turn_rate)
             contacts += self._physics_step(*self._command(v_goal, w_goal))
@@ -297,7 +315,7 @@ class KinematicRobot:
         self._orientations = [yaw_quaternion(h) for h in self._headings]
         self._place = client.resetBasePositionAndOrientation
         self._detect = client.performCollisionDetection
-        self._contacts = client.getContactPoints
+        self._wall_contacts = scene.wall_contacts
         self.reset((0.0, 0.0), 0.0)
 
     def reset(self, xy, heading: float = 0.0, rng: np.random.Generator | None = None) -> None:
@@ -316,7 +334,7 @@ class KinematicRobot:
         self.heading = self._headings[action]
         self._place(self.body, [self.x, self.y, self._z], self._orientations[action])
         self._detect()
-        return count_contacts(self._contacts(self.body, self.scene.walls))
+        return self._wall_contacts(self.body)
 
     def pose(self) -> np.ndarray:
         """(3,) exact pose x, y, heading."""
