@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
 
 
@@ -131,18 +132,31 @@ class RobotConfig:
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
     # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
-    time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
+    time_step: float = param(
+        1 / 60, "physics time step = control period (s); at 1/60 with the settings below the "
+        "wheels slip ~0.03 deg of heading per action, as at 1/240 with Bullet's defaults, in "
+        "a quarter of the steps", min=0.0)
     solver_iterations: int = param(
-        30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
-        "heading per action, which odometry cannot see; 30: ~0.01 deg)", min=1)
+        80, "PyBullet constraint-solver iterations per step (at 1/60 s: 30 let the wheels slip "
+        "2x more, 100 ~0.8x), which odometry cannot see", min=1)
+    constraint_solver: Literal["dantzig", "sequential-impulse"] = param(
+        "dantzig", "PyBullet's constraint solver: 'dantzig' (Bullet's MLCP solver with "
+        "Dantzig's pivoting method) or 'sequential-impulse' (Bullet's default; at 1/240 s "
+        "and 30 iterations its wheels slip 3x more)")
+    contact_breaking_threshold: float = param(
+        0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
+        "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
+        "fights the wheel's own; one setting for all clients of a process", min=0.0)
     wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
                                 min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
     max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
                                     min=0.0)
-    max_turn_rate: float = param(8.0, "top turn rate (rad/s)", min=0.0)
-    max_turn_acceleration: float = param(60.0, "turn acceleration and braking limit (rad/s^2)",
-                                         min=0.0)
+    max_turn_rate: float = param(12.0, "top turn rate (rad/s)", min=0.0)
+    max_turn_acceleration: float = param(
+        120.0, "turn acceleration and braking limit (rad/s^2); the wheels then push 1.3 N "
+        "each, half what their friction holds (forward, 3 m/s^2 is half of what tips the "
+        "body onto its back)", min=0.0)
     heading_gain: float = param(10.0, "while driving: turn rate per radian of heading error (1/s)",
                                 min=0.0)
     turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",
@@ -153,6 +167,9 @@ class RobotConfig:
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
                                   min=0.0)
+    contact_margin: float = param(
+        0.05, "dynamic: an action reads wall contacts from the walls within body_radius + "
+        "its distance + this of its start (m); the body cannot reach the others", min=0.0)
     # Odometry noise (dynamic motion only; the kinematic robot refuses it). 0: none.
     wheel_slip: float = param(
         0.0, "dynamic: relative std of each wheel's slip, drawn per wheel once per action: "
@@ -297,8 +314,11 @@ def _section_from_dict(cls: type, data: Any, where: str) -> Any:
     return cls(**values)
 
 
-def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
-    """Build a Config from nested dicts; errors are prefixed by ``source``."""
+def from_dict(data: dict[str, Any], source: str = "<config>",
+              origins: typing.Mapping[str, str] | None = None) -> Config:
+    """Build a Config from nested dicts and check the rules between its keys
+    (pcnav.rules); errors are prefixed by ``source`` and by the ``origins`` (``section.key``
+    -> the command-line text that set it) of the keys they name."""
     sections = {f.name: f for f in dataclasses.fields(Config)}
     unknown = sorted(set(data) - set(sections))
     if unknown:
@@ -311,7 +331,11 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
             built[name] = _section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
-    return Config(**built)
+    cfg = Config(**built)
+    from pcnav.rules import check_rules  # the rules read Config's sections
+
+    check_rules(cfg, source, origins or {})
+    return cfg
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -328,23 +352,27 @@ def parse_override(text: str) -> tuple[str, str, Any]:
 
 
 def load_config(path: str | Path | None,
-                overrides: typing.Iterable[str | tuple[str, str, Any]] = ()) -> Config:
+                overrides: typing.Iterable[str | tuple] = ()) -> Config:
     """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
-    ``--set`` texts ``section.key=value``, or (section, key, value) triples of values a
-    command line flag has already parsed. Both are checked like values in the file.
+    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of
+    values a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named
+    by errors). Both are checked like values in the file.
 
-    Relative world paths in ``[protocol].worlds`` are resolved against the config
-    file's folder, so a config runs the same from any working directory.
+    ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
+    in ``[protocol].worlds`` are resolved against the config file's folder, so a config
+    runs the same from any working directory; a name that is no file there is a bundled
+    world's (``M104``).
     """
     data: dict[str, Any] = {}
     source = "<defaults>"
+    origins: dict[str, str] = {}
     if path is not None:
-        path = Path(path)
+        path = config_file(path)
         source = str(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ConfigError(f"{path}: no such file") from None
+            raise ConfigError(f"{path}: no such file, nor a bundled config (pcnav list)") from None
         except (OSError, UnicodeDecodeError) as err:
             raise ConfigError(f"{path}: cannot read ({err})") from None
         except tomllib.TOMLDecodeError as err:
@@ -353,15 +381,19 @@ def load_config(path: str | Path | None,
             data.get("protocol"), dict) else None
         if isinstance(worlds, list):
             data["protocol"]["worlds"] = [
-                str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
-                else w for w in worlds]
+                str(world_file(w, path.parent).resolve()) if isinstance(w, str) else w
+                for w in worlds]
     for override in overrides:
-        section, name, value = (parse_override(override) if isinstance(override, str)
-                                else override)
+        if isinstance(override, str):
+            section, name, value = parse_override(override)
+            origins[f"{section}.{name}"] = f"--set {override}"
+        else:
+            section, name, value, *flag = override
+            origins[f"{section}.{name}"] = flag[0] if flag else f"{section}.{name} of a flag"
         if not isinstance(data.setdefault(section, {}), dict):
             raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
-    return from_dict(data, source)
+    return from_dict(data, source, origins)
 
 
 def to_toml(cfg: Config | None = None) -> str:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-import pcnav
+from pcnav import bundled
 from pcnav.config import RobotConfig
 from pcnav.errors import PcnavError
 from pcnav.sim import robot as robot_module
@@ -78,7 +78,7 @@ def test_walls_share_collision_shapes_and_block_the_robot():
     world = cluttered_world(20, seed=1)
     with Simulator(world, RobotConfig(shape="body")) as sim:
         assert len(sim.scene._shapes) == 3  # 2.2 m, 3.0 m and 0.25 m boxes
-        assert sim.client.getNumJoints(sim.scene.walls) == 24
+        assert len(sim.scene.walls) == 24
         # The kinematic body pushed into the middle of a wall touches it (the robot's own
         # move: Simulator.step would drive only the room the mask sees, here none).
         x, y = 0.5 * (world.walls[0, :2] + world.walls[0, 2:])
@@ -143,6 +143,21 @@ def test_memory_flat_over_1000_world_loads():
 
 def test_urdf_is_found_and_its_absence_is_reported(monkeypatch, tmp_path):
     assert robot_module.urdf_path().name == "pcnav_diffdrive.urdf"
-    monkeypatch.setattr(pcnav, "__file__", str(tmp_path / "pcnav" / "__init__.py"))
+    monkeypatch.setattr(bundled, "folder", lambda kind: tmp_path)
     with pytest.raises(PcnavError, match="robot URDF not found"):
         robot_module.urdf_path()
+
+
+def test_walls_near_are_those_within_reach():
+    world = World("w", ARENA, np.array([[0.0, 0.0, 0.0, 0.25]]), np.zeros((0, 2)),
+                  np.zeros(2), 0.1, 0.01)
+    with Simulator(world, RobotConfig(shape="body")) as sim:
+        walls = sim.scene.walls  # boundary south, east, north, west, then the interior wall
+        # 0.2 m east of the interior wall's centre line: its face is 0.195 m away.
+        assert sim.scene.walls_near((0.2, 0.1), 0.196) == [walls[4]]
+        assert sim.scene.walls_near((0.2, 0.1), 0.194) == []
+        # Beyond its end: 0.2 m to the segment, less half the thickness (a bound that
+        # never misses a wall; the box's end face is 0.2 m away).
+        assert sim.scene.walls_near((0.0, 0.45), 0.194) == []
+        assert sim.scene.walls_near((0.0, 0.45), 0.196) == [walls[4]]
+        assert sim.scene.walls_near((1.0, -1.4), 0.1) == [walls[0], walls[1]]
