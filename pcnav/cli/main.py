@@ -19,6 +19,7 @@ COMMANDS = (
     "pcnav.cli.stuck",
     "pcnav.cli.budget_curve",
     "pcnav.cli.noise_sweep",
+    "pcnav.cli.generalization",
     "pcnav.cli.compare",
     "pcnav.cli.listing",
 )

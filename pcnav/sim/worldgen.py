@@ -22,8 +22,8 @@ from pcnav.errors import WorldError
 from pcnav.geometry import Footprint, segment_distances, wall_distances
 from pcnav.sim.world import BODY, World, validate
 
-MAX_LAYOUTS = 50
-"""Layouts tried before the generator gives up."""
+MAX_LAYOUTS = 200
+"""Layouts tried before the generator gives up (dense long walls block a start often)."""
 
 WALL_DRAWS = 1000
 """Candidate positions tried for one wall before its layout is abandoned."""
@@ -245,7 +245,7 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
 
 
 SUITE_CLASSES = ((0, 0.25), (10, 0.25), (20, 0.25), (40, 0.25), (10, 0.5), (25, 0.5),
-                 (10, 0.8), (20, 0.8))
+                 (10, 0.8), (15, 0.8))
 """The clutter classes of an evaluation suite: (wall count, wall length in m)."""
 
 SUITE_WORLDS_PER_CLASS = 3

@@ -1,0 +1,41 @@
+"""``pcnav generalization CONFIG``: the learner on a world suite under each replay rule,
+then the table and figure per clutter class (pcnav.studies.generalization).
+
+One resumable sweep per rule in ``OUT/<rule>/`` (rerunning skips the stored trials),
+then ``generalization.csv``, ``generalization.md`` and ``generalization.png`` in OUT.
+``--rule`` (repeatable) picks rules (default: all); ``--trials`` sets protocol.trials;
+``--tables-only`` runs nothing and tabulates what is stored.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from pcnav.cli.options import add_variant_sweep_options, run_variant_sweep_command
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "generalization", help="run a world suite under each replay rule, per clutter class",
+        description=__doc__.splitlines()[0])
+    parser.add_argument("config", help="generalization config (TOML), e.g. "
+                        "experiments/generalization.toml")
+    parser.add_argument("--rule", action="append", metavar="R",
+                        help="replay rule: paper, actor-bound or familiarity (repeatable; "
+                             "default: all)")
+    add_variant_sweep_options(parser, "rule")
+    parser.set_defaults(func=generalization)
+
+
+def generalization(args: argparse.Namespace) -> int:
+    from pcnav.studies.generalization import (
+        rules_of,
+        run_generalization,
+        write_generalization,
+    )
+
+    rules = rules_of(args.rule)
+    return run_variant_sweep_command(
+        args, [], what="generalization", variants_of=lambda cfg: (cfg, rules),
+        run=lambda cfg, out, **kw: run_generalization(cfg, out, rules, **kw),
+        write=lambda out, variants: write_generalization(variants[0], out, variants[1]))

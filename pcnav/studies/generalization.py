@@ -1,0 +1,184 @@
+"""The generalization study: the learner on a suite of worlds nobody tuned it for.
+
+A generalization config is an ordinary experiment config whose ``[protocol] worlds`` is a
+world suite (``pcnav world suite``). The study runs it under each of the replay rules of
+:data:`RULES` (the paper's, the actor bound, the familiarity rule), one ordinary,
+resumable sweep per rule into ``OUT/<rule>/``; rules share their trial seeds. The rules
+differ only after a replay phase, so RB = 0 runs once, under the paper's rule. Then,
+from whatever is stored:
+
+- ``generalization.csv`` / ``.md``: per rule, budget and clutter class (wall count x wall
+  length), the median extra step ratio of episodes 2-4 with its quartiles and the
+  capped share, and the same pooled over the suite;
+- ``generalization.png``: both per clutter class, one marker per rule.
+
+    pcnav generalization experiments/generalization.toml [--out DIR] [--workers N]
+        [--trials N] [--rule R]... [--set section.key=value]... [--tables-only]
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pcnav.config import Config
+from pcnav.errors import ConfigError, PcnavError
+from pcnav.experiment.store import ResultStore
+from pcnav.experiment.sweep import run_variants
+from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
+from pcnav.sim.world import load_world
+
+RULES: dict[str, dict[tuple[str, str], object]] = {
+    "paper": {("replay", "actor_bound"): 0.0, ("learning", "familiarity"): False},
+    "actor-bound": {("replay", "actor_bound"): 10.0, ("learning", "familiarity"): False},
+    "familiarity": {("replay", "actor_bound"): 0.0, ("learning", "familiarity"): True},
+}
+"""The replay rules compared: the config keys each sets (everything else is the config's)."""
+
+COLUMNS = ("rule", "budget", "clutter", "walls", "wall_length", "worlds", "episodes",
+           "capped", "capped_share", "median", "q1", "q3")
+
+FLOOR = 0.02
+"""The figure's lowest extra step ratio (a log axis has no 0)."""
+
+ALL = "all"
+"""The clutter label of the rows pooled over the whole suite."""
+
+
+def rules_of(names: list[str] | None) -> list[str]:
+    """The rules to run: ``names`` (checked) or every rule of :data:`RULES`."""
+    for name in names or ():
+        if name not in RULES:
+            raise ConfigError(f"--rule {name!r}: expected one of {', '.join(RULES)}")
+    return list(names or RULES)
+
+
+def rule_config(cfg: Config, rule: str) -> Config:
+    """The ordinary config of one rule; only the paper's rule keeps RB = 0."""
+    for (section, key), value in RULES[rule].items():
+        cfg = cfg.replace(section, **{key: value})
+    if rule != "paper":
+        cfg = cfg.replace("protocol", budgets=[b for b in cfg.protocol.budgets if b > 0])
+    return cfg
+
+
+def clutter_class(world) -> tuple[int, float]:
+    """(wall count, median wall length rounded to the cm) of a world."""
+    walls = np.reshape(world.walls, (-1, 4))
+    if len(walls) == 0:
+        return 0, 0.0
+    lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
+    return len(walls), round(float(np.median(lengths)), 2)
+
+
+def clutter_label(walls: int, length: float) -> str:
+    return "no walls" if walls == 0 else f"{walls} x {length:.2f} m"
+
+
+def run_generalization(cfg: Config, out_dir: str | Path, rules: list[str], *,
+                       source: str = "<config>", workers: int | None = None,
+                       progress: bool = True) -> list[Path]:
+    """Run (or resume) every rule's sweep, then write the table and the figure."""
+    run_variants({rule: rule_config(cfg, rule) for rule in rules}, out_dir, source=source,
+                 workers=workers, progress=progress)
+    return write_generalization(cfg, out_dir, rules)
+
+
+def generalization_rows(cfg: Config, out_dir: str | Path, rules: list[str]) -> list[dict]:
+    """The table: one row per rule x budget x clutter class stored under ``out_dir``,
+    then one pooled over every class."""
+    classes = {}
+    for path in cfg.protocol.worlds:
+        world = load_world(path)
+        classes[world.name] = clutter_class(world)
+    rows = []
+    for rule in rules:
+        database = Path(out_dir) / rule / "results.sqlite"
+        if not database.is_file():
+            continue
+        with ResultStore(database) as store:
+            later = [r for r in store.episode_rows() if r["episode"] >= 2]
+        for budget, group in sorted(group_rows(later, lambda r: r["budget"]).items()):
+            by_class = group_rows(group, lambda r: classes.get(r["world"]))
+            for key in sorted(k for k in by_class if k is not None):
+                rows.append(_summary(rule, budget, clutter_label(*key), key, by_class[key]))
+            rows.append(_summary(rule, budget, ALL, (None, None),
+                                 [r for r in group if r["world"] in classes]))
+    return rows
+
+
+def _summary(rule: str, budget: int, label: str, key, episodes: list[dict]) -> dict:
+    q1, median, q3 = quartiles(r["extra_step_ratio"] for r in episodes)
+    capped = sum(bool(r["capped"]) for r in episodes)
+    return {"rule": rule, "budget": budget, "clutter": label, "walls": key[0],
+            "wall_length": key[1], "worlds": len({r["world"] for r in episodes}),
+            "episodes": len(episodes), "capped": capped,
+            "capped_share": capped / len(episodes), "median": median, "q1": q1, "q3": q3}
+
+
+def generalization_markdown(rows: list[dict]) -> str:
+    lines = ["Episodes 2-4 of every trial: median extra step ratio [Q1, Q3], and the capped "
+             "episodes (4000 actions) out of all, per clutter class (wall count x wall "
+             "length). RB = 0 is run once: the rules differ only after replay.", "",
+             "| rule | RB | clutter class | worlds | episodes | median [Q1, Q3] | capped |",
+             "|---" * 7 + "|"]
+    for r in rows:
+        label = f"**{r['clutter']}**" if r["clutter"] == ALL else r["clutter"]
+        lines.append(f"| {r['rule']} | {format_budget(r['budget'])} | {label} | {r['worlds']} "
+                     f"| {r['episodes']} | {r['median']:.2f} [{r['q1']:.2f}, {r['q3']:.2f}] "
+                     f"| {r['capped']} ({100 * r['capped_share']:.1f} %) |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_generalization(rows: list[dict], fig=None, axes=None):
+    """Two panels per clutter class, for the replay budget(s) above 0: the median extra
+    step ratio of episodes 2-4 with its interquartile range, and the capped share (%)."""
+    from matplotlib import ticker
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if axes is None:
+        fig = fig or Figure(figsize=(11.0, 4.6), layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(1, 2, sharex=True)
+    replayed = [r for r in rows if r["budget"] > 0]
+    labels = list(dict.fromkeys(r["clutter"] for r in replayed))
+    series = list(dict.fromkeys((r["rule"], r["budget"]) for r in replayed))
+    width = 0.8 / max(len(series), 1)
+    for k, (rule, budget) in enumerate(series):
+        line = {r["clutter"]: r for r in replayed if (r["rule"], r["budget"]) == (rule, budget)}
+        x = np.array([labels.index(c) for c in line]) + (k - (len(series) - 1) / 2) * width
+        # A log axis shows 0.2 and 20 alike; values below FLOOR are drawn at it.
+        med = np.array([max(r["median"], FLOOR) for r in line.values()])
+        err = np.array([[med[i] - max(r["q1"], FLOOR) for i, r in enumerate(line.values())],
+                        [max(r["q3"], FLOOR) - med[i] for i, r in enumerate(line.values())]])
+        name = f"{rule}, RB={format_budget(budget)}"
+        axes[0].errorbar(x, med, yerr=err, fmt="o", color=f"C{k}", capsize=2, label=name)
+        axes[1].bar(x, [100 * r["capped_share"] for r in line.values()], width=width,
+                    color=f"C{k}", label=name)
+    axes[0].set_yscale("log")
+    axes[0].yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axes[0].axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
+    axes[0].set_ylabel("extra step ratio, episodes 2-4 (median, IQR; log)")
+    axes[1].set_ylabel("episodes 2-4 capped (%)")
+    for ax in axes:
+        ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right")
+        ax.set_xlabel("clutter class (walls x wall length)")
+        ax.legend(fontsize=7)
+    return fig, axes
+
+
+def write_generalization(cfg: Config, out_dir: str | Path, rules: list[str]) -> list[Path]:
+    """generalization.csv, generalization.md and generalization.png in ``out_dir``."""
+    from pcnav.report.plots import save_figure
+
+    out_dir = Path(out_dir)
+    rows = generalization_rows(cfg, out_dir, rules)
+    if not rows:
+        raise PcnavError(f"{out_dir}: no stored results of the rules {', '.join(rules)}")
+    paths = [out_dir / f"generalization.{ext}" for ext in ("csv", "md", "png")]
+    write_rows(rows, COLUMNS, paths[0], paths[1], generalization_markdown(rows))
+    fig, _ = plot_generalization(rows)
+    save_figure(fig, paths[2])
+    return paths

@@ -1,0 +1,76 @@
+"""``pcnav generalization``: one sweep per replay rule over a world suite, per clutter class."""
+
+import csv
+
+import pytest
+from sweep_helpers import TINY_WORLD, write_tiny_experiment
+
+from pcnav.cli.main import main
+from pcnav.sim.world import load_world
+from pcnav.studies.generalization import RULES, clutter_class, plot_generalization
+
+OPEN_WORLD = TINY_WORLD.replace('name = "tiny"', 'name = "open"').replace(
+    "walls = [[-0.2, -0.1, 0.2, -0.1]]", "walls = []")
+
+
+def test_generalization_runs_each_rule_and_tabulates_per_clutter_class(tmp_path, capsys):
+    config = write_tiny_experiment(tmp_path)
+    (tmp_path / "worlds" / "open.toml").write_text(OPEN_WORLD)
+    text = config.read_text().replace('worlds = ["worlds/tiny.toml"]',
+                                      'worlds = ["worlds/tiny.toml", "worlds/open.toml"]')
+    config.write_text(text.replace("trials = 3", "trials = 2"))
+    out = tmp_path / "gen"
+    assert main(["generalization", str(config), "--out", str(out), "--workers", "1",
+                 "--no-progress"]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(RULES)
+    with open(out / "generalization.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    # RB = 0 runs once (the rules differ only after replay); RB = 1000 under every rule.
+    assert {(r["rule"], r["budget"]) for r in rows} == (
+        {("paper", "0")} | {(rule, "1000") for rule in RULES})
+    for rule_budget in {(r["rule"], r["budget"]) for r in rows}:
+        group = {r["clutter"]: r for r in rows if (r["rule"], r["budget"]) == rule_budget}
+        assert set(group) == {"no walls", "1 x 0.40 m", "all"}
+        # 2 trials x episodes 2-4 per world; the pooled row holds both worlds' episodes.
+        assert [int(group[c]["episodes"]) for c in ("no walls", "1 x 0.40 m", "all")] == [6, 6, 12]
+        assert int(group["all"]["capped"]) == sum(
+            int(group[c]["capped"]) for c in ("no walls", "1 x 0.40 m"))
+    assert "| familiarity | 1e3 | **all** | 2 | 12 |" in (out / "generalization.md").read_text()
+    # Rerunning resumes: every trial is stored, so nothing is computed again.
+    capsys.readouterr()
+    assert main(["generalization", str(config), "--out", str(out), "--workers", "1",
+                 "--no-progress", "--rule", "paper"]) == 0
+    assert "0 of 4 trials to run" in capsys.readouterr().out
+
+
+def test_clutter_class_reads_the_world(tmp_path):
+    write_tiny_experiment(tmp_path)
+    (tmp_path / "worlds" / "open.toml").write_text(OPEN_WORLD)
+    assert clutter_class(load_world(tmp_path / "worlds" / "tiny.toml")) == (1, 0.4)
+    assert clutter_class(load_world(tmp_path / "worlds" / "open.toml")) == (0, 0.0)
+
+
+@pytest.mark.parametrize("rule", ["nope", "Paper"])
+def test_an_unknown_rule_is_one_line_exit_2(tmp_path, capsys, rule):
+    config = write_tiny_experiment(tmp_path)
+    assert main(["generalization", str(config), "--rule", rule, "--out",
+                 str(tmp_path / "g")]) == 2
+    err = capsys.readouterr().err
+    assert f"--rule {rule!r}: expected one of paper, actor-bound, familiarity" in err
+    assert err.count("\n") == 1 and not (tmp_path / "g").exists()
+
+
+def test_the_figure_draws_every_rule_per_class():
+    rows = [{"rule": rule, "budget": 16_000_000, "clutter": c, "median": m, "q1": m / 2,
+             "q3": 2 * m, "capped_share": s}
+            for rule, m, s in (("paper", 1.2, 0.2), ("familiarity", 0.5, 0.0))
+            for c in ("no walls", "10 x 0.25 m", "all")]
+    rows.append({"rule": "paper", "budget": 0, "clutter": "all", "median": 12.0, "q1": 5.0,
+                 "q3": 30.0, "capped_share": 0.1})
+    fig, (left, right) = plot_generalization(rows)
+    assert [t.get_text() for t in left.get_xticklabels()] == ["no walls", "10 x 0.25 m", "all"]
+    assert [t.get_text() for t in left.get_legend().get_texts()] == [
+        "paper, RB=16e6", "familiarity, RB=16e6"]
+    heights = sorted(round(p.get_height(), 6) for p in right.patches)
+    assert heights == [0.0, 0.0, 0.0, 20.0, 20.0, 20.0]  # RB = 0 is not drawn
+    assert left.get_yscale() == "log"
