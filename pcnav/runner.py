@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pcnav.config import Config
-from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.actor_critic import ActorCritic, Familiarity
 from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
@@ -200,27 +200,33 @@ class TrialRun:
         self.learner = ActorCritic(len(self.cells.centres), self.cfg.learning)
         self.path_matrix = new_path_matrix(self.cells, self.world, self.cfg)
         self.experience = new_experience_buffer(self.cfg.replay)
+        self.familiar = False  # the policy uses Familiarity once replay has taught the actor
 
     def episode(self, k: int) -> dict:
         """Online episode k (0-based) from start k + 1; returns :func:`run_episode`'s fields."""
         return run_episode(self.sim, self.cells, self.learner, self.path_matrix, self.world,
                            self.world.starts[k], self.cfg.protocol.max_actions, self.rng,
-                           self.experience, sim_rng=self.sim_rng)
+                           self.experience, sim_rng=self.sim_rng,
+                           familiarity=Familiarity(len(self.cells)) if self.familiar else None)
 
     def replay(self) -> ReplayStats:
         """One replay phase of the trial's budget (its seed drawn from the trial's stream)."""
-        return run_replay(self.cfg.replay, self.path_matrix, self.experience, self.cells,
-                          self.learner, self.world.goal, self.budget,
-                          seed=int(self.rng.integers(2**63)), step=self.cfg.robot.step)
+        stats = run_replay(self.cfg.replay, self.path_matrix, self.experience, self.cells,
+                           self.learner, self.world.goal, self.budget,
+                           seed=int(self.rng.integers(2**63)), step=self.cfg.robot.step)
+        self.familiar = self.cfg.learning.familiarity and (self.familiar or stats.events > 0)
+        return stats
 
 
 def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
                 world: World, start_xy: np.ndarray, max_actions: int,
                 rng: np.random.Generator, experience: ExperienceBuffer | None = None, *,
-                sim_rng: np.random.Generator | None = None) -> dict:
+                sim_rng: np.random.Generator | None = None,
+                familiarity: Familiarity | None = None) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
 
     Every transition is also appended to ``experience`` when given (experience replay).
+    familiarity: the episode's fresh :class:`Familiarity`, when the policy uses it.
     sim_rng: the simulator's noise generator (see ``Simulator.reset``; None: keep its own).
 
     The learner sees the pose the robot reports (odometry in dynamic mode); the goal
@@ -234,7 +240,8 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
     actions = 0
     while actions < max_actions and not reached:
         mask = sim.action_mask()
-        action = learner.act(rng, idx, p, mask, previous)
+        f = 0.0 if familiarity is None else familiarity.visit(idx, p)
+        action = learner.act(rng, idx, p, mask, previous, f)
         contacts += sim.step(action)
         actions += 1
         pose = sim.pose()

@@ -55,15 +55,17 @@ class ActorCritic:
         """(8,) Q_j(s) = sum_i P_i(s) Q_ij."""
         return np.asarray(p) @ self.Q[idx]
 
-    def policy(self, idx, p, mask, previous_action: int | None) -> np.ndarray:
+    def policy(self, idx, p, mask, previous_action: int | None,
+               familiarity: float = 0.0) -> np.ndarray:
         """(8,) action probabilities at state s; 0 exactly where mask (8,) bool is False.
 
-        The masked softmax of the preferences, multiplied (when cfg.momentum is on
+        The masked softmax of the preferences divided by 1 + familiarity (the state's
+        :class:`Familiarity`, 0: the preferences themselves), multiplied (when cfg.momentum is on
         and there is a previous action) by the momentum weights around
         previous_action and renormalised over the free actions. If those weights
         are 0 for every free action, the unbiased policy is used.
         """
-        pi = masked_softmax(self.preferences(idx, p), mask)
+        pi = masked_softmax(self.preferences(idx, p) / (1.0 + familiarity), mask)
         if self.cfg.momentum and previous_action is not None:
             biased = pi * momentum_weights(self.cfg, previous_action)
             total = biased.sum()
@@ -71,9 +73,11 @@ class ActorCritic:
                 pi = biased / total
         return pi
 
-    def act(self, rng: np.random.Generator, idx, p, mask, previous_action: int | None) -> int:
+    def act(self, rng: np.random.Generator, idx, p, mask, previous_action: int | None,
+            familiarity: float = 0.0) -> int:
         """An action drawn from :meth:`policy` with the caller's generator."""
-        return int(rng.choice(N_ACTIONS, p=self.policy(idx, p, mask, previous_action)))
+        return int(rng.choice(N_ACTIONS, p=self.policy(idx, p, mask, previous_action,
+                                                        familiarity)))
 
     def update(self, idx, p, action: int, reward: float, next_idx, next_p, terminal: bool,
                mask=None) -> float:
@@ -103,3 +107,26 @@ class ActorCritic:
     def greedy_actions(self) -> np.ndarray:
         """(N,) int: argmax_j Q_ij of every cell (ties: the lowest j), for figures."""
         return np.argmax(self.Q, axis=1)
+
+
+class Familiarity:
+    """How familiar the places of one episode are (the remedy for robots locked in place
+    after replay, config ``[learning] familiarity``).
+
+    n (N,) sums the normalised activations P(s) of the states visited so far; the
+    familiarity of state s is F(s) = sum_i P_i(s) n_i: 0 where the episode has not been,
+    growing by about one with every return. Dividing the preferences by 1 + F(s)
+    (:meth:`ActorCritic.policy`) leaves a robot on a fresh route with its learned policy,
+    while one that keeps returning to the same places (two positions whose preferred free
+    actions lead to each other) tends to the masked uniform policy and walks out, whatever
+    the gap between its preferences.
+    """
+
+    def __init__(self, n_cells: int):
+        self.n = np.zeros(n_cells)
+
+    def visit(self, idx, p) -> float:
+        """F(s) of state (idx, p) from the states before it; then counts s as visited."""
+        f = float(np.dot(p, self.n[idx]))
+        self.n[idx] += p
+        return f
