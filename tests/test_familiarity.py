@@ -14,7 +14,7 @@ from pcnav.config import LearningConfig, RobotConfig, load_config
 from pcnav.core.actor_critic import ActorCritic, Familiarity, masked_softmax
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-from pcnav.runner import Session, run_episode
+from pcnav.experiment.trial import Session, run_episode
 from pcnav.sim.simulator import Simulator
 from pcnav.sim.world import World
 
