@@ -40,7 +40,7 @@ def test_generalization_runs_each_rule_and_tabulates_per_clutter_class(tmp_path,
     capsys.readouterr()
     assert main(["generalization", str(config), "--out", str(out), "--workers", "1",
                  "--no-progress", "--rule", "paper"]) == 0
-    assert "0 of 4 trials to run" in capsys.readouterr().out
+    assert capsys.readouterr().out.count("(stored)") == 4  # 2 worlds x 2 budgets
 
 
 def test_clutter_class_reads_the_world(tmp_path):

@@ -148,7 +148,8 @@ def write_suite(args: argparse.Namespace) -> int:
             rows.append(f"| {member.name} | {member.walls} | {member.wall_length:g} | "
                         f"{'random' if member.random_points else 'the paper' + chr(39) + 's'} "
                         f"| `pcnav world generate {member.command()}` |")
-        classes = ", ".join(f"{n} x {length:g} m" for n, length in SUITE_CLASSES)
+        classes = ", ".join("no walls" if n == 0 else f"{n} x {length:g} m"
+                            for n, length in SUITE_CLASSES)
         (tmp / "README.md").write_text(
             f"# World suite, seed {args.seed}\n\n"
             f"Made by `pcnav world suite --seed {args.seed} --out {out.name}`: "
