@@ -43,19 +43,23 @@ def worlds() -> dict[str, Path]:
             for path in sorted(root.rglob("*")) if path.suffix in WORLD_SUFFIXES}
 
 
-def _bundled(name: str, found: dict[str, Path], suffixes: tuple[str, ...]) -> Path | None:
+def _bundled(name: str, kind: str, found: dict[str, Path],
+             suffixes: tuple[str, ...]) -> Path | None:
+    """The bundled file ``name`` names: its name, with or without a suffix and with or
+    without the folder it has in the repository (``experiments/table1.toml``), so that
+    commands written at the repository's root run anywhere."""
     stem = name[:-len(Path(name).suffix)] if Path(name).suffix in suffixes else name
-    return found.get(stem)
+    return found.get(stem.removeprefix(f"{kind}/"))
 
 
 def config_file(name: str | Path) -> Path:
-    """``name`` if it is a file, else the bundled config of that name (``table1`` or
-    ``table1.toml``); a name that is neither is returned as given, for the caller's
-    "no such file"."""
+    """``name`` if it is a file, else the bundled config of that name (``table1``,
+    ``table1.toml``, ``experiments/table1.toml``); a name that is neither is returned as
+    given, for the caller's "no such file"."""
     path = Path(name)
     if path.is_file():
         return path
-    return _bundled(str(name), configs(), (".toml",)) or path
+    return _bundled(str(name), "experiments", configs(), (".toml",)) or path
 
 
 def world_file(name: str | Path, beside: Path | None = None) -> Path:
@@ -65,7 +69,7 @@ def world_file(name: str | Path, beside: Path | None = None) -> Path:
     path = Path(name) if beside is None else beside / name
     if path.is_file():
         return path
-    return _bundled(str(name), worlds(), WORLD_SUFFIXES) or path
+    return _bundled(str(name), "worlds", worlds(), WORLD_SUFFIXES) or path
 
 
 def first_comment(path: Path) -> str:

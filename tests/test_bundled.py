@@ -24,6 +24,8 @@ def test_a_name_finds_the_bundled_file_and_a_file_of_that_name_wins(tmp_path, mo
     monkeypatch.chdir(tmp_path)
     assert bundled.config_file("table1") == bundled.configs()["table1"]
     assert bundled.config_file("table1.toml") == bundled.configs()["table1"]
+    assert bundled.config_file("experiments/table1.toml") == bundled.configs()["table1"]
+    assert bundled.world_file("worlds/M104.toml") == bundled.worlds()["M104"]
     assert bundled.world_file("M104.toml") == bundled.worlds()["M104"]
     assert bundled.world_file("M999") == Path("M999")  # neither: the caller says "no such file"
     (tmp_path / "table1").write_text("[protocol]\ntrials = 2\n")

@@ -75,6 +75,11 @@ def test_the_installed_pcnav_is_the_wheel_and_finds_its_bundled_files(installed)
     listing = run([installed["pcnav"], "list"], installed["cwd"]).stdout
     for name in ("table1", "table1_dynamic", "odometry_noise", "M000", "M104", "M204"):
         assert f"  {name} " in listing
+    # The README's commands, written at the repository's root, run here too.
+    check = run([installed["pcnav"], "world", "check", "worlds/M104.toml"], installed["cwd"])
+    assert check.stdout.startswith("M104: 10 walls")
+    config = run([installed["pcnav"], "config", "experiments/table1.toml"], installed["cwd"])
+    assert 'trials = 50' in config.stdout
 
 
 def test_a_short_dynamic_trial_runs_from_another_folder(installed):

@@ -15,6 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
+from pcnav.bundled import world_file
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig
 from pcnav.errors import PcnavError
 from pcnav.geometry import Footprint
@@ -85,7 +86,8 @@ def check(args: argparse.Namespace) -> int:
     from pcnav.sim.world import load_world
 
     footprint, step = _robot(args)
-    world = load_world(args.file, defaults=WorldConfig(), footprint=footprint, step=step)
+    world = load_world(world_file(args.file), defaults=WorldConfig(), footprint=footprint,
+                       step=step)
     summary = _summary(world, footprint, step)
     if args.json:
         print(json.dumps(summary))
@@ -110,7 +112,8 @@ def plot(args: argparse.Namespace) -> int:
     if not out.resolve().parent.is_dir():
         raise PcnavError(f"--out {out}: no such folder {out.parent}")
     footprint, step = _robot(args)
-    world = load_world(args.file, defaults=WorldConfig(), footprint=footprint, step=step)
+    world = load_world(world_file(args.file), defaults=WorldConfig(), footprint=footprint,
+                       step=step)
     paths = [optimal_path(world, s, footprint, step) for s in world.starts]
     cells = None
     if args.cells:
