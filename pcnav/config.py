@@ -395,17 +395,3 @@ def load_config(path: str | Path | None,
         data[section][name] = value
     return from_dict(data, source, origins)
 
-
-def to_toml(cfg: Config | None = None) -> str:
-    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
-    cfg = cfg or Config()
-    data = cfg.to_dict()
-    lines = []
-    for section in dataclasses.fields(Config):
-        cls = typing.get_type_hints(Config)[section.name]
-        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
-        for f in dataclasses.fields(cls):
-            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
-                         f"# {f.metadata['doc']}")
-        lines.append("")
-    return "\n".join(lines)
