@@ -68,12 +68,9 @@ class LearningConfig:
     momentum_same: float = param(0.83, "momentum weight of the previous heading", min=0.0)
     momentum_adjacent: float = param(0.06, "momentum weight of each heading at +-45 deg", min=0.0)
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
-    familiarity: bool = param(
-        False, "once replay has taught the actor, the online policy divides the preferences "
-        "by 1 + F(s), F(s) = sum_i P_i(s) n_i the familiarity of the state, n_i the activation "
-        "of cell i summed over the episode's earlier steps: a robot that keeps returning to "
-        "the same places grows ever more exploratory, so no replayed preference can lock it "
-        "in place (pcnav.core.actor_critic.Familiarity); false: MODEL.md")
+    familiarity: bool = param(False, "after replay, divide the online preferences by 1 + F(s), "
+                              "F(s) = sum_i P_i(s) n_i, n_i cell i's activation summed over the "
+                              "episode so far (pcnav.core.actor_critic.Familiarity)")
     inhibitor: Literal["centre-line", "footprint"] = param(
         "centre-line", "obstacle inhibitor O_ij of the path matrix: 'centre-line' cuts pairs "
         "whose centre-to-centre segment crosses a wall (MODEL.md); 'footprint' also cuts pairs "
