@@ -80,6 +80,11 @@ def _mask_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
         yield (("robot.sensor_height", "robot.wall_height"), "the mask's rays run at "
                "robot.sensor_height, which must lie between the floor and robot.wall_height "
                f"({robot.wall_height:g} m), not at {robot.sensor_height:g}")
+    if robot.shape == "point" and robot.point_radius >= robot.margin:
+        yield (("robot.point_radius", "robot.margin"), "the point robot's contact sphere must "
+               f"be smaller than the clearance the mask keeps ({robot.margin:g} m), or moves "
+               f"the mask allows touch walls: robot.point_radius must be < {robot.margin:g}, "
+               f"not {robot.point_radius:g}")
     if robot.shape == "body":
         gap = 2.0 * footprint.radius / (footprint.rays - 1)
         thickness = cfg.world.wall_thickness
@@ -101,6 +106,14 @@ def _dynamic_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
         if getattr(robot, key) <= 0.0:
             yield (("robot.motion", f"robot.{key}"), f"dynamic motion needs robot.{key} > 0, "
                    f"not {getattr(robot, key)!r}")
+    if robot.turn_tolerance >= math.pi / 8:
+        yield (("robot.motion", "robot.turn_tolerance"), "a turn must end nearer its heading "
+               "than half the 45 degrees between two headings: robot.turn_tolerance must be < "
+               f"{math.pi / 8:.4g} rad, not {robot.turn_tolerance:g}")
+    if robot.drive_tolerance >= robot.step > 0.0:
+        yield (("robot.drive_tolerance", "robot.step"), "a drive would end before it began: "
+               f"robot.drive_tolerance must be < robot.step ({robot.step:g} m), not "
+               f"{robot.drive_tolerance:g}")
     if min(robot.step, robot.time_step, robot.max_speed) <= 0.0:
         return
     if robot.max_speed * robot.time_step >= robot.step:

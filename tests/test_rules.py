@@ -57,6 +57,12 @@ DYNAMIC = ["--motion", "dynamic", "--set", "robot.shape=body"]
      "robot.time_step, robot.max_speed, robot.step: one physics step at top speed"),
     (TINY_CONFIG, [*DYNAMIC, "--set", "robot.time_step=0.1"],
      "robot.time_step, robot.max_turn_rate: one physics step at the top turn rate"),
+    (TINY_CONFIG, ["--set", "robot.point_radius=0.02"],
+     "robot.point_radius, robot.margin: the point robot's contact sphere must be smaller"),
+    (TINY_CONFIG, [*DYNAMIC, "--set", "robot.turn_tolerance=0.5"],
+     "robot.motion, robot.turn_tolerance: a turn must end nearer its heading"),
+    (TINY_CONFIG, [*DYNAMIC, "--set", "robot.drive_tolerance=0.1"],
+     "robot.drive_tolerance, robot.step: a drive would end before it began"),
     (TINY_CONFIG, [*DYNAMIC, "--set", "robot.action_timeout=0.1"],
      "robot.action_timeout, robot.step, robot.max_speed: an action is cut off"),
 ])
