@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import sys
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,11 +18,7 @@ from typing import Any, Literal
 
 from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # Python 3.10: the same parser, as a package
-    import tomli as tomllib
+from pcnav.files import tomllib
 
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
@@ -73,6 +68,9 @@ class LearningConfig:
     momentum_same: float = param(0.83, "momentum weight of the previous heading", min=0.0)
     momentum_adjacent: float = param(0.06, "momentum weight of each heading at +-45 deg", min=0.0)
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
+    familiarity: bool = param(False, "after replay, divide the online preferences by 1 + F(s), "
+                              "F(s) = sum_i P_i(s) n_i, n_i cell i's activation summed over the "
+                              "episode so far (pcnav.core.actor_critic.Familiarity)")
     inhibitor: Literal["centre-line", "footprint"] = param(
         "centre-line", "obstacle inhibitor O_ij of the path matrix: 'centre-line' cuts pairs "
         "whose centre-to-centre segment crosses a wall (the paper's); 'footprint' also cuts pairs "
@@ -137,18 +135,31 @@ class RobotConfig:
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
     # Dynamic motion: wheel velocity control closed on odometry (docs/model.md section 8).
-    time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
+    time_step: float = param(
+        1 / 60, "physics time step = control period (s); at 1/60 with the settings below the "
+        "wheels slip ~0.03 deg of heading per action, as at 1/240 with Bullet's defaults, in "
+        "a quarter of the steps", min=0.0)
     solver_iterations: int = param(
-        30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
-        "heading per action, which odometry cannot see; 30: ~0.01 deg)", min=1)
+        80, "PyBullet constraint-solver iterations per step (at 1/60 s: 30 let the wheels slip "
+        "2x more, 100 ~0.8x), which odometry cannot see", min=1)
+    constraint_solver: Literal["dantzig", "sequential-impulse"] = param(
+        "dantzig", "PyBullet's constraint solver: 'dantzig' (Bullet's MLCP solver with "
+        "Dantzig's pivoting method) or 'sequential-impulse' (Bullet's default; at 1/240 s "
+        "and 30 iterations its wheels slip 3x more)")
+    contact_breaking_threshold: float = param(
+        0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
+        "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
+        "fights the wheel's own; one setting for all clients of a process", min=0.0)
     wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
                                 min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
     max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
                                     min=0.0)
-    max_turn_rate: float = param(8.0, "top turn rate (rad/s)", min=0.0)
-    max_turn_acceleration: float = param(60.0, "turn acceleration and braking limit (rad/s^2)",
-                                         min=0.0)
+    max_turn_rate: float = param(12.0, "top turn rate (rad/s)", min=0.0)
+    max_turn_acceleration: float = param(
+        120.0, "turn acceleration and braking limit (rad/s^2); the wheels then push 1.3 N "
+        "each, half what their friction holds (forward, 3 m/s^2 is half of what tips the "
+        "body onto its back)", min=0.0)
     heading_gain: float = param(10.0, "while driving: turn rate per radian of heading error (1/s)",
                                 min=0.0)
     turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",
@@ -159,6 +170,9 @@ class RobotConfig:
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
                                   min=0.0)
+    contact_margin: float = param(
+        0.05, "dynamic: an action reads wall contacts from the walls within body_radius + "
+        "its distance + this of its start (m); the body cannot reach the others", min=0.0)
     # Odometry noise (dynamic motion only; the kinematic robot refuses it). 0: none.
     wheel_slip: float = param(
         0.0, "dynamic: relative std of each wheel's slip, drawn per wheel once per action: "
@@ -384,17 +398,3 @@ def load_config(path: str | Path | None,
         data[section][name] = value
     return from_dict(data, source, origins)
 
-
-def to_toml(cfg: Config | None = None) -> str:
-    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
-    cfg = cfg or Config()
-    data = cfg.to_dict()
-    lines = []
-    for section in dataclasses.fields(Config):
-        cls = typing.get_type_hints(Config)[section.name]
-        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
-        for f in dataclasses.fields(cls):
-            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
-                         f"# {f.metadata['doc']}")
-        lines.append("")
-    return "\n".join(lines)

@@ -10,8 +10,8 @@ from sweep_helpers import stored_tiny_run, write_tiny_experiment
 
 import pcnav
 from pcnav.cli.main import main
-from pcnav.config import load_config, to_toml
-from pcnav.experiment.records import EPISODE_COLUMNS
+from pcnav.config import load_config
+from pcnav.experiment.records import EPISODE_COLUMNS, to_toml
 from pcnav.experiment.results import TRAJECTORY_COLUMNS, ResultsError
 from pcnav.experiment.store import ResultsMismatchError, ResultStore
 from pcnav.experiment.trial import Session

@@ -1,6 +1,7 @@
 """The robot: odometry equations, kinematic moves, dynamic actions, drift and contacts."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ from test_scene import cluttered_world, free_positions
 from pcnav.config import RobotConfig
 from pcnav.errors import ConfigError
 from pcnav.geometry import HEADINGS, Footprint, free_distances, wall_edges
-from pcnav.sim.robot import Odometry, urdf_dimensions, urdf_path
+from pcnav.sim.robot import Odometry, braking_speed, urdf_dimensions, urdf_path
 from pcnav.sim.simulator import Simulator
 
 DYNAMIC = RobotConfig(motion="dynamic", shape="body")
@@ -157,3 +158,29 @@ def test_driving_into_a_wall_is_counted():
         assert not sim.action_mask()[0]
         assert sim.step(0) == 0  # a blocked action drives only the room it has: none here
         assert sim.robot.execute(0) > 0  # the full step would push into the wall: counted
+
+
+def test_braking_speed_stops_within_the_distance_in_steps():
+    cases = [(0.08, 3.0, 1 / 60), (math.pi, 120.0, 1 / 240), (1e-4, 3.0, 0.1)]
+    for distance, deceleration, dt in cases:
+        u, covered = braking_speed(distance, deceleration, dt), 0.0
+        while u > 1e-12:  # brake by deceleration * dt per step
+            covered += u * dt
+            u = max(u - deceleration * dt, 0.0)
+        assert covered == pytest.approx(distance, rel=0.05, abs=deceleration * dt * dt)
+    assert braking_speed(0.08, 3.0, 1e-9) == pytest.approx(math.sqrt(2 * 3.0 * 0.08))
+
+
+def test_the_physics_settings_reach_bullet():
+    # Each setting changes the simulated motion, and each still gives a full, straight step.
+    ends = []
+    for overrides in [{}, {"constraint_solver": "sequential-impulse"},
+                      {"contact_breaking_threshold": 0.02}, {"time_step": 1 / 240}]:
+        with Simulator(OPEN, replace(DYNAMIC, **overrides)) as sim:
+            sim.reset((0.0, 0.0))
+            assert sim.step(2) == 0
+            x, y, heading = sim.true_pose()
+            assert math.hypot(x, y) == pytest.approx(0.08, abs=0.005)
+            assert math.degrees(abs(angle_error(heading, HEADINGS[2]))) < 2.0
+            ends.append((x, y, heading))
+    assert len(set(ends)) == len(ends)

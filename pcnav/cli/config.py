@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 
 from pcnav.cli.options import described
-from pcnav.config import load_config, to_toml
+from pcnav.config import load_config
+from pcnav.experiment.records import to_toml
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

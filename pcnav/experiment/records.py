@@ -4,13 +4,16 @@ episodes.csv, the table of every episode of a sweep; and a run folder's config.t
 from __future__ import annotations
 
 import csv
+import dataclasses
+import json
+import typing
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from pcnav.config import Config, to_toml
+from pcnav.config import Config
 from pcnav.files import atomic_path
 
 EPISODE_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
@@ -83,3 +86,18 @@ def write_run_config(cfg: Config, folder: str | Path) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(to_toml(cfg), encoding="utf-8")
     return path
+
+
+def to_toml(cfg: Config | None = None) -> str:
+    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
+    cfg = cfg or Config()
+    data = cfg.to_dict()
+    lines = []
+    for section in dataclasses.fields(Config):
+        cls = typing.get_type_hints(Config)[section.name]
+        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
+        for f in dataclasses.fields(cls):
+            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
+                         f"# {f.metadata['doc']}")
+        lines.append("")
+    return "\n".join(lines)
