@@ -179,13 +179,13 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
     cfg: arena, starts, goal and wall recipe (None: the paper's, docs/model.md section
     1); footprint: the robot the world must be valid for (None: pcnav's body robot,
     which also makes it valid for the point robot); wall_length: (shortest, longest)
-    wall length in metres, drawn uniformly per wall (None: ``cfg.wall_length`` for every wall); random_starts: when
-    > 0, that many starts drawn at random instead of ``cfg.starts``; random_goal: a goal
-    drawn at random instead of ``cfg.goal`` (drawn before the starts); min_distance:
-    the least distance between any two random points and between a random point and
-    the fixed goal or starts it must keep away from (m). Raises WorldError when no valid
-    layout turns up within ``max_layouts`` layouts, or at once when the request cannot
-    be met.
+    wall length in metres, drawn uniformly per wall (None: ``cfg.wall_length`` for every
+    wall); random_starts: when > 0, that many starts drawn at random instead of
+    ``cfg.starts``; random_goal: a goal drawn at random instead of ``cfg.goal`` (drawn
+    before the starts); min_distance: the least distance between any two random points
+    and between a random point and the fixed goal or starts it must keep away from (m).
+    Raises WorldError when no valid layout turns up within ``max_layouts`` layouts, or
+    at once when the request cannot be met.
     """
     cfg = cfg or WorldConfig()
     footprint = footprint or Footprint.of(BODY)
