@@ -122,7 +122,7 @@ def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = 
     there (red: argmax_j of sum_i P_i Q_ij over the free actions)."""
     session, start = case.session, case.start
     world, cells = session.world(case.world_path), session.cells(case.world_path)
-    fig, ax = new_axes(fig, ax, size=(6.0, 7.0))
+    fig, ax = new_axes(fig, ax, size=(7.0, 7.2))
     plot_world(world, fig=fig, ax=ax)
     xy = start.record["true_xy"]
     ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", linewidth=0.8, alpha=0.6,
@@ -139,8 +139,8 @@ def stuck_figure(case: StuckCase, *, radius: float = 0.35, fig: Figure | None = 
     arrows = ax.quiver(cells.centres[near[shown], 0], cells.centres[near[shown], 1], u[shown],
                        v[shown], preferred[shown], cmap="viridis", scale=25, width=0.006,
                        zorder=8)
-    fig.colorbar(arrows, ax=ax, label="max_j Q_ij: the weight of the cell's greedy action",
-                 shrink=0.7)
+    fig.colorbar(arrows, cax=ax.inset_axes([1.03, 0.0, 0.04, 1.0]),  # as tall as the axes
+                 label="max_j Q_ij: the weight of the cell's greedy action")
     ax.plot(cells.centres[near, 0], cells.centres[near, 1], ".", color="tab:purple",
             markersize=3, zorder=8,
             label="cell centres (arrow: greedy action, coloured by its weight)")
