@@ -15,11 +15,12 @@ import math
 import weakref
 
 import numpy as np
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from pcnav.config import RobotConfig
 from pcnav.errors import WorldError
-from pcnav.geometry import HEADINGS, Footprint, action_mask, crosses_any_wall, free_distances
+from pcnav.geometry import HEADINGS, Footprint, action_mask, crosses_any_wall, ray_distances
 
 MERGE_GRID = 1e-3
 """Lattice nodes closer than this grid (m) are one node."""
@@ -33,6 +34,15 @@ need < 1,000, a detour round a 1.5 m wall some 20,000)."""
 
 ARC_SEGMENTS = 4
 """Chords per quarter circle when a wall's rounded corners are drawn as a polygon."""
+
+
+class SearchLimitError(WorldError):
+    """A* gave up after its node limit: the goal may be reachable, the lattice is too
+    fine (or the detour too long) to tell."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
 
 
 def octile(v: np.ndarray) -> np.ndarray:
@@ -57,9 +67,33 @@ class Lattice:
         self.edges = world.edges()
         self.max_range = self.step + footprint.clearance + 1.0
         self.moves = self.step * np.stack([np.cos(HEADINGS), np.sin(HEADINGS)], axis=1)
+        # A spatial index of the edges: a ray can block a move only where it meets an edge
+        # within step + clearance of its origin, at most ``reach`` from the robot.
+        self.reach = self.step + footprint.clearance + footprint.radius + 1e-6
+        self._edge_lo = np.minimum(self.edges[:, :2], self.edges[:, 2:])
+        self._edge_hi = np.maximum(self.edges[:, :2], self.edges[:, 2:])
+        self._near: dict[tuple[int, int], np.ndarray] = {}
+        # The rays of free_distances, relative to the robot, computed once.
+        self._ray_offsets, self._ray_directions = footprint.rays_at(np.zeros(2))
+        self._setbacks = footprint.setbacks()
+
+    def edges_near(self, xy: np.ndarray) -> np.ndarray:
+        """The edges within ``reach`` of any point of xy's index cell (a square of side
+        ``reach``): the only ones that can decide the mask at xy."""
+        cell = (math.floor(xy[0] / self.reach), math.floor(xy[1] / self.reach))
+        if cell not in self._near:
+            lo = np.array(cell) * self.reach - self.reach
+            hi = lo + 3 * self.reach
+            keep = ((self._edge_hi >= lo) & (self._edge_lo <= hi)).all(axis=1)
+            self._near[cell] = self.edges[keep]
+        return self._near[cell]
 
     def mask(self, xy: np.ndarray) -> np.ndarray:
-        free = free_distances(xy, self.edges, self.footprint, self.max_range)
+        """:func:`pcnav.geometry.free_distances` and ``action_mask`` at xy, on the edges
+        near it."""
+        dist = ray_distances(xy + self._ray_offsets, self._ray_directions, self.edges_near(xy),
+                             self.max_range)
+        free = (dist.reshape(8, -1) + self._setbacks).min(axis=1)
         return action_mask(free, self.step, self.footprint.clearance)
 
     def heuristic(self, xy: np.ndarray) -> int:
@@ -98,7 +132,10 @@ def _astar(world, start_xy, footprint: Footprint, step: float,
             continue
         closed.add(k)
         if len(closed) > max_nodes:
-            raise WorldError(f"{where} (no path within {max_nodes} lattice nodes)")
+            raise SearchLimitError(
+                f"no path to the goal found within {max_nodes:,} lattice nodes of "
+                f"{step:g} m moves, where the planner stops (the goal is at least "
+                f"{lat.heuristic(start)} moves away: a long detour, or robot.step too short)")
         xy, g, _ = nodes[k]
         if world.at_goal(xy):
             path = []
@@ -120,16 +157,17 @@ def _astar(world, start_xy, footprint: Footprint, step: float,
 
 
 def optimal_path(world, start_xy, footprint: Footprint, step: float = RobotConfig.step, *,
-                 max_nodes: int = MAX_NODES) -> np.ndarray:
+                 max_nodes: int | None = None) -> np.ndarray:
     """(M+1, 2) positions of one shortest action sequence from start_xy to the goal region (m).
 
     Raises WorldError when the goal region cannot be reached.
     """
-    return np.array(_astar(world, start_xy, footprint, step, max_nodes))
+    return np.array(_astar(world, start_xy, footprint, step,
+                           MAX_NODES if max_nodes is None else max_nodes))
 
 
 def min_actions(world, start_xy, footprint: Footprint, step: float = RobotConfig.step, *,
-                max_nodes: int = MAX_NODES) -> int:
+                max_nodes: int | None = None) -> int:
     """M: the fewest actions from start_xy into the goal region under the simulator's mask."""
     return len(optimal_path(world, start_xy, footprint, step, max_nodes=max_nodes)) - 1
 
@@ -197,17 +235,23 @@ def _blocked(a: np.ndarray, b: np.ndarray, polygons: list[np.ndarray]) -> np.nda
             e, axis=1, keepdims=True)  # outward for a CCW polygon
         offsets[i, :len(p)] = (normals[i, :len(p)] * p).sum(axis=1)
     eps = 1e-9
-    for lo in range(0, len(a), 4096):  # chunks keep the (M, O, E) arrays small
+    box_lo = np.array([p.min(axis=0) for p in solid]) - eps
+    box_hi = np.array([p.max(axis=0) for p in solid]) + eps
+    for lo in range(0, len(a), 4096):  # chunks keep the arrays small
         pa, d = a[lo:lo + 4096], b[lo:lo + 4096] - a[lo:lo + 4096]
+        # Only a polygon whose bounding box meets the segment's can block it.
+        seg_lo, seg_hi = np.minimum(pa, pa + d), np.maximum(pa, pa + d)
+        m, o = np.nonzero(((seg_hi[:, None] >= box_lo[None]) & (seg_lo[:, None] <= box_hi[None]))
+                          .all(axis=2))
         # Interior: n . (pa + t d) < offset - eps for every edge, with t in [0, 1].
-        num = offsets[None] - eps - np.einsum("oek,mk->moe", normals, pa)
-        den = np.einsum("oek,mk->moe", normals, d)
+        num = offsets[o] - eps - np.einsum("iek,ik->ie", normals[o], pa[m])
+        den = np.einsum("iek,ik->ie", normals[o], d[m])
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = num / den
-        t_hi = np.where(den > 0, ratio, np.inf).min(axis=2).clip(max=1.0)
-        t_lo = np.where(den < 0, ratio, -np.inf).max(axis=2).clip(min=0.0)
-        parallel_out = ((den == 0) & (num <= 0)).any(axis=2)
-        blocked[lo:lo + 4096] |= ((t_hi - t_lo > 1e-12) & ~parallel_out).any(axis=1)
+        t_hi = np.where(den > 0, ratio, np.inf).min(axis=1, initial=np.inf).clip(max=1.0)
+        t_lo = np.where(den < 0, ratio, -np.inf).max(axis=1, initial=-np.inf).clip(min=0.0)
+        parallel_out = ((den == 0) & (num <= 0)).any(axis=1)
+        blocked[lo + m[(t_hi - t_lo > 1e-12) & ~parallel_out]] = True
     return blocked
 
 
@@ -223,9 +267,22 @@ def _inside_any(points: np.ndarray, polygons: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-def _goal_distances(world, radius: float) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-    """The grown walls, the corners usable by a path, and each corner's shortest
-    distance to the goal (inf if none) for one world and inflation radius; cached."""
+def _tangent(u: np.ndarray, around: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(M,) whether the line from node u[m] to point v[m] is tangent at u to u's polygon,
+    whose neighbours of u are around[m] (2, 2): both on one side of the line (or on it).
+    A shortest path bends only round polygon corners, along tangents at both ends, so
+    the other visibility-graph edges can be left out without changing any distance."""
+    d = v - u
+    side = [d[:, 0] * (around[:, k, 1] - u[:, 1]) - d[:, 1] * (around[:, k, 0] - u[:, 0])
+            for k in (0, 1)]
+    return side[0] * side[1] >= -1e-18
+
+
+def _goal_distances(world, radius: float) -> tuple[list[np.ndarray], np.ndarray, np.ndarray,
+                                                   np.ndarray]:
+    """The grown walls, the corners usable by a path with each one's two neighbours on
+    its polygon, and each corner's shortest distance to the goal (inf if none) for one
+    world and inflation radius; cached."""
     cache = _GOAL_DISTANCES.setdefault(world, {})
     if radius in cache:
         return cache[radius]
@@ -233,18 +290,40 @@ def _goal_distances(world, radius: float) -> tuple[list[np.ndarray], np.ndarray,
     x0, x1, y0, y1 = world.arena
     inset = 0.5 * world.wall_thickness + radius
     corners = np.vstack(polygons) if polygons else np.empty((0, 2))
+    around = (np.vstack([np.stack([np.roll(p, 1, axis=0), np.roll(p, -1, axis=0)], axis=1)
+                         for p in polygons]) if polygons else np.empty((0, 2, 2)))
     keep = ((corners[:, 0] > x0 + inset) & (corners[:, 0] < x1 - inset)
             & (corners[:, 1] > y0 + inset) & (corners[:, 1] < y1 - inset))
-    corners = corners[keep]
-    corners = corners[~_inside_any(corners, polygons)]  # inside another grown wall
+    keep[keep] = ~_inside_any(corners[keep], polygons)  # inside another grown wall
+    corners, around = corners[keep], around[keep]
     nodes = np.vstack([world.goal, corners])
-    i, j = np.triu_indices(len(nodes), k=1)
-    free = ~_blocked(nodes[i], nodes[j], polygons)
-    graph = np.zeros((len(nodes), len(nodes)))
-    graph[i[free], j[free]] = np.linalg.norm(nodes[i[free]] - nodes[j[free]], axis=1)
+    nodes_around = np.concatenate([np.broadcast_to(world.goal, (1, 2, 2)), around])
+    i, j = _visible_pairs(nodes, nodes_around, polygons)
+    graph = csr_matrix((np.linalg.norm(nodes[i] - nodes[j], axis=1), (i, j)),
+                       shape=(len(nodes), len(nodes)))
     to_goal = dijkstra(graph, directed=False, indices=0)[1:]
-    cache[radius] = (polygons, corners, to_goal)
+    cache[radius] = (polygons, corners, around, to_goal)
     return cache[radius]
+
+
+def _visible_pairs(nodes: np.ndarray, around: np.ndarray,
+                   polygons: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j), i < j, of the nodes joined by a segment that is tangent at
+    both ends and passes through no polygon: the edges of the visibility graph."""
+    n = len(nodes)
+    per_chunk = max(1, 2_000_000 // max(n, 1))  # rows of pairs tested at once
+    found_i, found_j = [], []
+    for first in range(0, n, per_chunk):
+        rows = np.arange(first, min(first + per_chunk, n))
+        i = np.repeat(rows, n - rows - 1)
+        j = np.concatenate([np.arange(r + 1, n) for r in rows])
+        tangent = (_tangent(nodes[i], around[i], nodes[j])
+                   & _tangent(nodes[j], around[j], nodes[i]))
+        i, j = i[tangent], j[tangent]
+        free = ~_blocked(nodes[i], nodes[j], polygons)
+        found_i.append(i[free])
+        found_j.append(j[free])
+    return np.concatenate(found_i), np.concatenate(found_j)
 
 
 _GOAL_DISTANCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -260,11 +339,13 @@ def euclidean_shortest(world, start_xy, footprint: Footprint) -> float:
     This is exact when no grown wall reaches into the goal disk (a lower bound on
     ``min_actions * step`` in any case). Raises WorldError if the goal is unreachable.
     """
-    polygons, corners, to_goal = _goal_distances(world, footprint.radius)
+    polygons, corners, around, to_goal = _goal_distances(world, footprint.radius)
     start = np.asarray(start_xy, dtype=float).reshape(2)
     targets = np.vstack([world.goal, corners])
     via = np.concatenate([[0.0], to_goal])
-    seen = ~_blocked(np.broadcast_to(start, targets.shape), targets, polygons)
+    toward = np.broadcast_to(start, corners.shape)
+    seen = np.concatenate([[True], _tangent(corners, around, toward)])
+    seen[seen] = ~_blocked(np.broadcast_to(start, targets[seen].shape), targets[seen], polygons)
     length = (np.linalg.norm(targets - start, axis=1) + via)[seen].min(initial=np.inf)
     if not np.isfinite(length):
         raise WorldError(f"{world.name}: start ({start[0]:g}, {start[1]:g}) cannot reach the goal")
