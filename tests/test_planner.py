@@ -72,7 +72,7 @@ def test_search_gives_up_after_max_nodes():
     gap = [[-1.1, 0.0, -0.03, 0.0], [0.03, 0.0, 1.1, 0.0]]
     w = world(walls=gap)
     assert min_actions(w, (1.0, -1.4), POINT) > 32
-    with pytest.raises(WorldError, match="no path within 300 lattice nodes"):
+    with pytest.raises(WorldError, match="no path to the goal found within 300 lattice nodes"):
         min_actions(w, (1.0, -1.4), BODY, max_nodes=300)
 
 

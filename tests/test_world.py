@@ -57,7 +57,7 @@ def test_place_cells_path_is_relative_to_the_file(tmp_path):
     (lambda t: t + "walls = [", "not valid TOML"),
     (lambda t: t.replace('goal = [0.5, 1.0]\n', ""), "missing 'goal'"),
     (lambda t: t.replace("starts = [[1.0, -1.4], [-1.0, 0.1]]", "starts = []"), "no start"),
-    (lambda t: t.replace("[0.5, 1.0]", '[0.5, "a"]'), "goal[0][1] must be a number"),
+    (lambda t: t.replace("[0.5, 1.0]", '[0.5, "a"]'), "goal[1] must be a number"),
     (lambda t: t.replace("[0.5, 1.0]", "[0.5, nan]"), "must be finite"),
     (lambda t: t.replace("[0.5, 1.0]", "[0.5, inf]"), "must be finite"),
     (lambda t: t.replace("-0.25, 0.0]]", "-0.5, 0.0]]"), "wall 1 [-0.5, 0.0, -0.5, 0.0] has zero"),

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig
@@ -54,15 +55,27 @@ def _robot(args: argparse.Namespace) -> tuple[Footprint, float]:
 
 
 def generate(args: argparse.Namespace) -> int:
-    from pcnav.sim.world import save_world
-    from pcnav.sim.worldgen import generate_world
+    from tqdm import tqdm
+
+    from pcnav.sim.world import check_name, save_world
+    from pcnav.sim.worldgen import MAX_LAYOUTS, generate_world
 
     out = Path(args.out)
     if out.suffix.lower() != ".toml":
         raise PcnavError(f"--out {out}: a generated world is written as .toml")
+    if out.is_dir():
+        raise PcnavError(f"--out {out}: is a folder, not a world file")
     if not out.resolve().parent.is_dir():
         raise PcnavError(f"--out {out}: no such folder {out.parent}")
-    world = generate_world(args.walls, args.seed, name=args.name)
+    if args.seed < 0:
+        raise PcnavError(f"--seed {args.seed}: must be >= 0")
+    if args.name is not None:
+        check_name(args.name, "--name")
+    # Progress on a terminal: every layout drawn is checked by the planner from every start.
+    with tqdm(total=MAX_LAYOUTS, desc=f"{args.walls} walls, layouts tried", unit="layout",
+              file=sys.stderr, leave=False, dynamic_ncols=True, disable=None) as bar:
+        world = generate_world(args.walls, args.seed, name=args.name,
+                               progress=lambda layout: bar.update(layout - bar.n))
     name = f" --name {args.name}" if args.name else ""
     save_world(world, out, header=(
         f"pcnav world file, made by: pcnav world generate --walls {args.walls} "

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
+import reprlib
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +19,7 @@ from pcnav.config import RobotConfig, WorldConfig
 from pcnav.errors import WorldError
 from pcnav.files import atomic_path
 from pcnav.geometry import Footprint, wall_distances, wall_edges
-from pcnav.sim.planner import min_actions
+from pcnav.sim.planner import SearchLimitError, min_actions
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,28 +71,57 @@ _TOML_KEYS = ("name", "arena", "goal", "goal_radius", "wall_thickness", "place_c
               "starts", "walls")
 
 
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | str):
-        raise WorldError(f"{where} must be a number, not {value!r}")
+MAX_WALLS = 250
+"""The most interior walls a world may have: the planner's shortest-path graph (the
+corners of the walls grown by the robot) grows with the square of the walls, and 250
+walls take it some seconds."""
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]{0,63}")
+"""A world's name: it names files in a results folder and rows of its tables."""
+
+
+def check_name(name: str, where: str = "name") -> None:
+    """Refuse a world name that is not a plain file name (see ``NAME``)."""
+    if not NAME.fullmatch(name):
+        raise WorldError(f"{where} {reprlib.repr(name)}: a world name is 1-64 letters, digits, "
+                         "'.', '_', '+' or '-', starting with a letter or digit")
+
+
+def _number(value: Any, where: str, text: bool = False) -> float:
+    """A coordinate: an integer or a float (TOML), or with ``text`` a string holding one
+    (the authors' XML attributes)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | str) or (
+            isinstance(value, str) and not text):
+        raise WorldError(f"{where} must be a number, not {reprlib.repr(value)}")
     try:
         x = float(value)
-    except ValueError:
-        raise WorldError(f"{where} must be a number, not {value!r}") from None
+    except (ValueError, OverflowError):
+        raise WorldError(f"{where} must be a number of metres, not {reprlib.repr(value)}") from None
     if not math.isfinite(x):
-        raise WorldError(f"{where} must be finite, not {value!r}")
+        raise WorldError(f"{where} must be finite, not {reprlib.repr(value)}")
     return x
+
+
+def _check_wall_count(walls: Any) -> None:
+    count = len(walls) if isinstance(walls, list) else 0
+    if count > MAX_WALLS:
+        raise WorldError(f"walls: {count} interior walls, more than the {MAX_WALLS} pcnav "
+                         "plans over (its shortest-path graph grows with their square)")
+
+
+def _row(value: Any, width: int, where: str) -> np.ndarray:
+    """(width,) floats from a list of numbers, each checked."""
+    if not isinstance(value, list) or len(value) != width:
+        raise WorldError(f"{where} must be a list of {width} numbers, not {reprlib.repr(value)}")
+    return np.array([_number(v, f"{where}[{k}]") for k, v in enumerate(value)])
 
 
 def _rows(value: Any, width: int, where: str) -> np.ndarray:
     """(N, width) floats from a list of lists, each item checked."""
     if not isinstance(value, list):
         raise WorldError(f"{where} must be a list, not {type(value).__name__}")
-    out = np.empty((len(value), width))
-    for i, row in enumerate(value):
-        if not isinstance(row, list) or len(row) != width:
-            raise WorldError(f"{where}[{i}] must be a list of {width} numbers, not {row!r}")
-        out[i] = [_number(v, f"{where}[{i}][{k}]") for k, v in enumerate(row)]
-    return out
+    return np.array([_row(row, width, f"{where}[{i}]") for i, row in enumerate(value)]
+                    ).reshape(len(value), width)
 
 
 def _from_toml(path: Path, cfg: WorldConfig) -> World:
@@ -98,21 +129,24 @@ def _from_toml(path: Path, cfg: WorldConfig) -> World:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise WorldError(f"not valid TOML ({err})") from None
+    except RecursionError:
+        raise WorldError("not a world: arrays or tables nested too deeply") from None
     unknown = sorted(set(data) - set(_TOML_KEYS))
     if unknown:
         raise WorldError(f"unknown key '{unknown[0]}' (known: {', '.join(_TOML_KEYS)})")
     for key in ("arena", "goal", "starts", "walls"):
         if key not in data:
             raise WorldError(f"missing '{key}'")
-    arena = _rows([data["arena"]], 4, "arena")[0]
-    goal = _rows([data["goal"]], 2, "goal")[0]
+    _check_wall_count(data["walls"])
+    arena = _row(data["arena"], 4, "arena")
+    goal = _row(data["goal"], 2, "goal")
     name = data.get("name", path.stem)
     if not isinstance(name, str):
-        raise WorldError(f"name must be a string, not {name!r}")
+        raise WorldError(f"name must be a string, not {reprlib.repr(name)}")
     cells = data.get("place_cells")
     if cells is not None:
         if not isinstance(cells, str):
-            raise WorldError(f"place_cells must be a string, not {cells!r}")
+            raise WorldError(f"place_cells must be a string, not {reprlib.repr(cells)}")
         cells = str((path.parent / cells).resolve())
         if not Path(cells).is_file():
             raise WorldError(f"place_cells: no such file {cells}")
@@ -138,8 +172,9 @@ def _from_xml(path: Path, cfg: WorldConfig) -> World:
         for n in names:
             if element.get(n) is None:
                 raise WorldError(f"{where}: missing attribute '{n}'")
-        return [_number(element.get(n), f"{where} attribute '{n}'") for n in names]
+        return [_number(element.get(n), f"{where} attribute '{n}'", text=True) for n in names]
 
+    _check_wall_count(list(root.iter("wall"))[4:])
     walls = np.array([attrs(e, ("x1", "y1", "x2", "y2"), f"wall {i + 1}")
                       for i, e in enumerate(root.iter("wall"))]).reshape(-1, 4)
     if len(walls) < 4:
@@ -173,7 +208,8 @@ def validate(world: World, footprint: Footprint, step: float = RobotConfig.step)
     """
     x0, x1, y0, y1 = world.arena
     if not (x0 < x1 and y0 < y1):
-        raise WorldError(f"arena {list(world.arena)} is empty (need xmin < xmax, ymin < ymax)")
+        raise WorldError(f"arena [{', '.join(f'{v:g}' for v in world.arena)}] is empty "
+                         "(need xmin < xmax, ymin < ymax)")
     if world.goal_radius <= 0:
         raise WorldError(f"goal_radius must be > 0, not {world.goal_radius!r}")
     if world.wall_thickness < 0:
@@ -196,8 +232,16 @@ def validate(world: World, footprint: Footprint, step: float = RobotConfig.step)
             raise WorldError(f"{what} ({p[0]:g}, {p[1]:g}) lies {d:.3f} m from a wall, "
                              f"inside the robot's clearance of {footprint.clearance:g} m")
     for i, s in enumerate(world.starts):
+        if world.at_goal(s):
+            raise WorldError(f"start {i + 1} ({s[0]:g}, {s[1]:g}) lies within the goal radius "
+                             f"({world.goal_radius:g} m): its episodes would have no action")
+    if not step > 0:
+        raise WorldError(f"the robot's step must be > 0 m, not {step!r}")
+    for i, s in enumerate(world.starts):
         try:
             min_actions(world, s, footprint, step)
+        except SearchLimitError as err:
+            raise WorldError(f"start {i + 1} ({s[0]:g}, {s[1]:g}): {err.reason}") from None
         except WorldError:
             raise WorldError(f"start {i + 1} ({s[0]:g}, {s[1]:g}) cannot reach the goal "
                              f"for this robot") from None
@@ -228,6 +272,7 @@ def load_world(path: str | Path, *, defaults: WorldConfig | None = None,
             world = _from_toml(path, cfg)
         else:
             raise WorldError("unknown world format (expected .toml or .xml)")
+        check_name(world.name, "name" if path.suffix.lower() == ".toml" else "file name")
         validate(world, footprint, step)
     except WorldError as err:
         raise WorldError(f"{path}: {err}") from None

@@ -9,6 +9,8 @@ start reaching the goal by the planner); otherwise the whole layout is redrawn.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from pcnav.config import WorldConfig
@@ -71,13 +73,15 @@ def _draw_walls(n_walls: int, rng: np.random.Generator, cfg: WorldConfig,
 def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
                    footprint: Footprint | None = None, step: float = 0.08,
                    name: str | None = None, max_layouts: int = MAX_LAYOUTS,
-                   wall_draws: int = WALL_DRAWS) -> World:
+                   wall_draws: int = WALL_DRAWS,
+                   progress: Callable[[int], None] | None = None) -> World:
     """A valid world of ``n_walls`` random walls, the same for the same seed.
 
     cfg: arena, starts, goal and wall recipe (None: MODEL.md's); footprint: the robot
     the world must be valid for (None: pcnav's body robot, which also makes it valid
     for the point robot). Raises WorldError when no valid layout turns up within
     ``max_layouts`` layouts, or at once when the walls cannot fit in the arena.
+    ``progress(k)`` is called as layout k (1, 2, ...) is drawn.
     """
     cfg = cfg or WorldConfig()
     footprint = footprint or Footprint.of(BODY)
@@ -87,7 +91,9 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
     rng = np.random.default_rng(seed)
     name = name or f"walls{n_walls}-seed{seed}"
     packed = 0
-    for _ in range(max_layouts):
+    for layout in range(1, max_layouts + 1):
+        if progress is not None:
+            progress(layout)
         walls = _draw_walls(n_walls, rng, cfg, wall_draws)
         if walls is None:
             continue
