@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import reprlib
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -20,9 +21,11 @@ from typing import Any, Literal
 from pcnav.errors import ConfigError
 
 
-def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
-    """A config field with its documentation and (optional) inclusive bounds."""
-    meta = {"doc": doc, "min": min, "max": max}
+def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None,
+          above: float | None = None):
+    """A config field with its documentation and (optional) inclusive bounds, or an
+    exclusive lower bound ``above``."""
+    meta = {"doc": doc, "min": min, "max": max, "above": above}
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -50,7 +53,7 @@ class PlaceCellConfig:
     layout: str = param("uniform", "'uniform' (grid below) or a CSV file of x,y,r")
     columns: int = param(20, "uniform grid: cells along x", min=1)
     rows: int = param(28, "uniform grid: cells along y", min=1)
-    radius: float = param(0.16, "uniform grid: field radius of every cell (m)", min=0.0)
+    radius: float = param(0.16, "uniform grid: field radius of every cell (m)", above=0.0)
     alpha: float = param(0.001, "unnormalised activation at the field border", min=0.0, max=1.0)
 
 
@@ -114,7 +117,7 @@ class RobotConfig:
         "kinematic", "'kinematic': moves of exactly one step; 'dynamic': wheels and odometry")
     shape: Literal["point", "body"] = param(
         "point", "'point': the paper's point robot; 'body': pcnav's differential-drive body")
-    step: float = param(0.08, "distance of one action (m)", min=0.0)
+    step: float = param(0.08, "distance of one action (m)", above=0.0)
     body_radius: float = param(0.05, "radius of the robot body's footprint (m)", min=0.0)
     margin: float = param(0.02, "free distance kept beyond the step and the footprint (m)",
                           min=0.0)
@@ -233,7 +236,7 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         choices = typing.get_args(hint)
         if value not in choices:
             raise ConfigError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
-                              f"not {value!r}")
+                              f"not {reprlib.repr(value)}")
         return value
     if origin in (tuple, list):
         if not isinstance(value, list | tuple):
@@ -250,23 +253,27 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in pairs)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where}: must be true or false, not {value!r}")
+            raise ConfigError(f"{where}: must be true or false, not {reprlib.repr(value)}")
         return value
     if hint is int:
         if isinstance(value, float) and value.is_integer():
             value = int(value)  # lets budgets be written 16e6
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: must be an integer, not {value!r}")
+            raise ConfigError(f"{where}: must be an integer, not {reprlib.repr(value)}")
         return value
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where}: must be a number, not {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: must be finite, not {value!r}")
-        return float(value)
+            raise ConfigError(f"{where}: must be a number, not {reprlib.repr(value)}")
+        try:
+            number = float(value)
+        except OverflowError:  # an integer of hundreds of digits
+            number = math.inf
+        if not math.isfinite(number):
+            raise ConfigError(f"{where}: must be finite, not {reprlib.repr(value)}")
+        return number
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: must be a string, not {value!r}")
+            raise ConfigError(f"{where}: must be a string, not {reprlib.repr(value)}")
         return value
     raise TypeError(f"unsupported config type {hint!r} at {where}")  # a bug, not bad input
 
@@ -275,10 +282,12 @@ def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> Non
     lo, hi = meta.get("min"), meta.get("max")
     for v in value if isinstance(value, list | tuple) else (value,):
         if isinstance(v, int | float) and not isinstance(v, bool):
+            if meta.get("above") is not None and not v > meta["above"]:
+                raise ConfigError(f"{where}: must be > {meta['above']}, not {reprlib.repr(v)}")
             if lo is not None and v < lo:
-                raise ConfigError(f"{where}: must be >= {lo}, not {v!r}")
+                raise ConfigError(f"{where}: must be >= {lo}, not {reprlib.repr(v)}")
             if hi is not None and v > hi:
-                raise ConfigError(f"{where}: must be <= {hi}, not {v!r}")
+                raise ConfigError(f"{where}: must be <= {hi}, not {reprlib.repr(v)}")
 
 
 def _section_from_dict(cls: type, data: Any, where: str) -> Any:
@@ -324,6 +333,8 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
+    except RecursionError:
+        raise ConfigError(f"--set {key.strip()}: value nested too deeply") from None
     return section, name, value
 
 
@@ -333,8 +344,9 @@ def load_config(path: str | Path | None,
     ``--set`` texts ``section.key=value``, or (section, key, value) triples of values a
     command line flag has already parsed. Both are checked like values in the file.
 
-    Relative world paths in ``[protocol].worlds`` are resolved against the config
-    file's folder, so a config runs the same from any working directory.
+    Relative world paths in ``[protocol].worlds`` and a relative place-cell CSV
+    (``[place_cells].layout``) are resolved against the config file's folder, so a
+    config runs the same from any working directory.
     """
     data: dict[str, Any] = {}
     source = "<defaults>"
@@ -349,12 +361,18 @@ def load_config(path: str | Path | None,
             raise ConfigError(f"{path}: cannot read ({err})") from None
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"{path}: not valid TOML ({err})") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: arrays or tables nested too deeply") from None
         worlds = data.get("protocol", {}).get("worlds") if isinstance(
             data.get("protocol"), dict) else None
         if isinstance(worlds, list):
             data["protocol"]["worlds"] = [
                 str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
                 else w for w in worlds]
+        cells = data.get("place_cells")
+        layout = cells.get("layout") if isinstance(cells, dict) else None
+        if isinstance(layout, str) and layout != "uniform" and not Path(layout).is_absolute():
+            cells["layout"] = str((path.parent / layout).resolve())
     for override in overrides:
         section, name, value = (parse_override(override) if isinstance(override, str)
                                 else override)

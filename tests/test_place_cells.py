@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from pcnav.config import PlaceCellConfig, WorldConfig
+from pcnav.config import PlaceCellConfig, WorldConfig, load_config
 from pcnav.core.place_cells import PlaceCellError, PlaceCells
 from pcnav.errors import PcnavError
 
@@ -137,7 +137,19 @@ def test_a_world_that_names_its_layout_runs_with_it_unless_the_config_names_one(
     np.testing.assert_array_equal(PlaceCells.for_world(grid, world).centres,
                                   [[0.0, 0.0], [0.1, 0.1]])
     assert len(PlaceCells.for_world(grid, plain)) == grid.columns * grid.rows
-    # A CSV layout of the config wins over the world's, and is relative to the world file.
-    csv_layout = PlaceCellConfig(layout="config.csv")
+    # A CSV layout of the config wins over the world's.
+    csv_layout = PlaceCellConfig(layout=str(tmp_path / "config.csv"))
     for w in (world, plain):
         np.testing.assert_array_equal(PlaceCells.for_world(csv_layout, w).centres, [[0.5, 0.5]])
+
+
+def test_a_config_names_its_layout_relative_to_its_own_folder(tmp_path, monkeypatch):
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "exp" / "cells.csv").write_text("x,y,r\n0.5,0.5,0.3\n")
+    (tmp_path / "exp" / "c.toml").write_text('[place_cells]\nlayout = "cells.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    cfg = load_config("exp/c.toml")
+    assert cfg.place_cells.layout == str(tmp_path / "exp" / "cells.csv")
+    plain = SimpleNamespace(arena=WorldConfig().arena, place_cells=None, source=None)
+    np.testing.assert_array_equal(PlaceCells.for_world(cfg.place_cells, plain).centres,
+                                  [[0.5, 0.5]])

@@ -146,15 +146,15 @@ class PlaceCells:
     def for_world(cls, cfg: PlaceCellConfig, world) -> PlaceCells:
         """The layout a world runs with: the config's, except that a world naming its own
         layout (``world.place_cells``, a CSV path) uses that one when the config asks for
-        the uniform grid. A CSV path of the config is relative to the world's file.
+        the uniform grid. A relative CSV path is relative to the working directory
+        (:func:`pcnav.config.load_config` resolves a config file's against its folder).
 
         world: anything with ``arena``, ``place_cells`` and ``source``, as
         :class:`pcnav.sim.world.World`.
         """
         if cfg.layout == "uniform" and world.place_cells:
             cfg = dataclasses.replace(cfg, layout=world.place_cells)
-        base_dir = Path(world.source).parent if world.source else None
-        return cls.from_config(cfg, world.arena, base_dir=base_dir)
+        return cls.from_config(cfg, world.arena)
 
     # -------------------------------------------------------------- activations
     def _build_grid(self) -> None:
