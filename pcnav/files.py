@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,3 +31,21 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+_TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.(png|gif|csv|md)$")
+"""The name of a temporary of :func:`atomic_path` (``.<stem>.<8 random chars><suffix>``)
+for the kinds of file pcnav writes into a results folder."""
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Delete the temporaries a process killed inside :func:`atomic_path` left in
+    ``folder`` (its own files only; call it while no other writer uses the folder).
+    Returns the paths removed."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    stale = [p for p in folder.iterdir() if _TEMPORARY.match(p.name) and p.is_file()]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale

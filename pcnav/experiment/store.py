@@ -12,6 +12,11 @@ One file per results folder. Tables:
   with the true and odometry trajectories as ``.npy`` blobs.
 - ``replays``: the statistics of each replay phase (JSON).
 - ``snapshots``: the arrays of ``TrialResult.snapshot`` (``.npy`` blobs).
+- ``checksums``: a SHA-256 of each trial's rows in all the tables above, written in the
+  trial's transaction and checked before a stored trial is used (resume, tables,
+  figures, any read), so a trial changed outside pcnav is refused, never read.
+- ``layouts``: a hash of each world's place-cell layout (centres and radii), so a
+  layout file edited between two runs into one folder is refused.
 
 A trial is written in one transaction, so a sweep killed at any moment leaves only
 whole trials behind; the parent process is the single writer.
@@ -32,14 +37,17 @@ import numpy as np
 
 from pcnav.config import Config, from_dict
 from pcnav.errors import PcnavError
+from pcnav.experiment.identity import (
+    first_difference,
+    layout_fingerprint,
+    sweep_identity,
+    world_fingerprint,
+)
 from pcnav.experiment.records import EPISODE_COLUMNS, EpisodeRecord, TrialResult
 from pcnav.experiment.trial import Session
 from pcnav.report.tables import format_budget
 
 SCHEMA_VERSION = 1
-
-GROWABLE_KEYS = (("protocol", "worlds"), ("protocol", "budgets"), ("protocol", "trials"))
-"""Config keys that may differ between runs into one folder: they only add or drop trials."""
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -62,58 +70,32 @@ CREATE TABLE IF NOT EXISTS replays (
 CREATE TABLE IF NOT EXISTS snapshots (
     world TEXT NOT NULL, budget INTEGER NOT NULL, trial INTEGER NOT NULL,
     name TEXT NOT NULL, array BLOB NOT NULL, PRIMARY KEY (world, budget, trial, name));
+CREATE TABLE IF NOT EXISTS checksums (
+    world TEXT NOT NULL, budget INTEGER NOT NULL, trial INTEGER NOT NULL,
+    sha256 TEXT NOT NULL, PRIMARY KEY (world, budget, trial));
+CREATE TABLE IF NOT EXISTS layouts (world TEXT PRIMARY KEY, sha256 TEXT NOT NULL);
 """
+
+_TRIAL_ROWS = (
+    "SELECT * FROM trials WHERE world = ? AND budget = ? AND trial = ?",
+    "SELECT * FROM episodes WHERE world = ? AND budget = ? AND trial = ? ORDER BY episode",
+    "SELECT * FROM replays WHERE world = ? AND budget = ? AND trial = ? ORDER BY phase",
+    "SELECT * FROM snapshots WHERE world = ? AND budget = ? AND trial = ? ORDER BY name",
+)
+"""Every row of one trial, in a fixed order: what its checksum covers."""
 
 
 class ResultsMismatchError(PcnavError):
     """A results folder that holds the results of a different experiment."""
 
 
-def sweep_identity(config: dict[str, Any]) -> dict[str, Any]:
-    """The part of a config (``Config.to_dict()``) that every trial of one folder shares.
-
-    Everything that can change a trial's result counts (learning, replay, robot,
-    place cells, world recipe, protocol.seed, protocol.max_actions). The world list,
-    the budget list and the trial count do not: changing them extends (or narrows) the
-    sweep, and trials already stored are reused.
-    """
-    identity = json.loads(json.dumps(config))
-    for section, key in GROWABLE_KEYS:
-        identity.get(section, {}).pop(key, None)
-    return identity
+class CorruptTrialError(PcnavError):
+    """A stored trial whose rows no longer match the checksum stored with them."""
 
 
-def world_fingerprint(world: Any) -> str:
-    """A hash of what makes a world's layout (walls, starts, goal, arena), not its path."""
-    layout = {
-        "arena": [float(v) for v in world.arena],
-        "walls": np.round(np.asarray(world.walls, dtype=float).reshape(-1, 4), 9).tolist(),
-        "starts": np.round(np.asarray(world.starts, dtype=float), 9).tolist(),
-        "goal": np.round(np.asarray(world.goal, dtype=float), 9).tolist(),
-        "goal_radius": float(world.goal_radius),
-        "wall_thickness": float(world.wall_thickness),
-        "place_cells": Path(world.place_cells).name if world.place_cells else None,
-    }
-    return hashlib.sha256(json.dumps(layout, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def _first_difference(a: Any, b: Any, defaults: Any, where: str = "") -> str | None:
-    """The dotted key of the first difference between a stored identity ``a`` and this
-    one, ``b``, with both values. A key ``a`` lacks (results stored before pcnav had it)
-    matches when ``b`` holds its default: a new key's default is the behaviour before it."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        defaults = defaults if isinstance(defaults, dict) else {}
-        for key in sorted(set(a) | set(b)):
-            sub = f"{where}.{key}" if where else key
-            if key not in a and key in b and key in defaults and b[key] == defaults[key]:
-                continue
-            if key not in a or key not in b:
-                return f"{sub} missing on one side"
-            diff = _first_difference(a[key], b[key], defaults.get(key), sub)
-            if diff:
-                return diff
-        return None
-    return None if a == b else f"{where} is {json.dumps(a)} there, {json.dumps(b)} here"
+def _trial_name(key: tuple[str, int, int]) -> str:
+    world, budget, trial = key
+    return f"{world} RB={format_budget(budget)} trial {trial}"
 
 
 def _to_blob(array: np.ndarray) -> bytes:
@@ -139,14 +121,24 @@ class ResultStore:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
-        self._db = sqlite3.connect(self.path, isolation_level=None)
+        self._verified: set[tuple[str, int, int]] = set()
+        existed = self.path.exists()
         try:
+            # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
+            self._db = sqlite3.connect(self.path, isolation_level=None)
+        except sqlite3.Error as err:
+            raise PcnavError(f"{path}: cannot open ({err})") from None
+        try:
+            if existed:
+                check = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
+                if check != "ok":
+                    raise sqlite3.DatabaseError(check)
             self._db.execute("PRAGMA synchronous = FULL")
             self._db.executescript(_SCHEMA)
-        except sqlite3.DatabaseError as err:
+        except sqlite3.Error as err:
             self._db.close()
-            raise ResultsMismatchError(f"{path}: not a results database ({err})") from None
+            raise ResultsMismatchError(f"{path}: not a results database, or a damaged one "
+                                       f"({err})") from None
 
     @classmethod
     def open(cls, path: str | Path, config: dict[str, Any]) -> ResultStore:
@@ -160,7 +152,7 @@ class ResultStore:
                               (json.dumps(identity, sort_keys=True), str(SCHEMA_VERSION)))
             store._db.execute("COMMIT")
         else:
-            diff = _first_difference(json.loads(stored), identity,
+            diff = first_difference(json.loads(stored), identity,
                                      sweep_identity(Config().to_dict()))
             if diff:
                 store.close()
@@ -170,8 +162,19 @@ class ResultStore:
                     "between runs into one folder: choose another --out")
         return store
 
-    def check_world(self, world: Any, path: str) -> None:
-        """Record the world's fingerprint, or refuse a different world under a stored name."""
+    def check_world(self, world: Any, path: str, cells: Any = None) -> None:
+        """Record the world's fingerprint (and its place-cell layout's), or refuse a
+        different world or layout under a stored name."""
+        if cells is not None:
+            layout = layout_fingerprint(cells)
+            row = self._db.execute("SELECT sha256 FROM layouts WHERE world = ?",
+                                   (world.name,)).fetchone()
+            if row is None:
+                self._db.execute("INSERT INTO layouts VALUES (?, ?)", (world.name, layout))
+            elif row[0] != layout:
+                raise ResultsMismatchError(
+                    f"{self.path}: the place cells of world {world.name!r} differ from those "
+                    "its stored trials ran with (layout file changed?): choose another --out")
         fingerprint = world_fingerprint(world)
         row = self._db.execute("SELECT path, fingerprint FROM worlds WHERE name = ?",
                                (world.name,)).fetchone()
@@ -203,8 +206,8 @@ class ResultStore:
         """Store one ``TrialResult`` and the config it ran under, in one transaction."""
         key = (result.world, int(result.budget), int(result.trial))
         db = self._db
-        db.execute("BEGIN IMMEDIATE")
         try:
+            db.execute("BEGIN IMMEDIATE")
             db.execute("INSERT INTO trials VALUES (?, ?, ?, ?, ?, ?, ?)",
                        (*key, int(result.seed), float(result.online_seconds),
                         float(result.replay_seconds), json.dumps(config, sort_keys=True)))
@@ -222,10 +225,39 @@ class ResultStore:
             for name, array in sorted(result.snapshot.items()):
                 db.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?)",
                            (*key, name, _to_blob(array)))
+            db.execute("INSERT INTO checksums VALUES (?, ?, ?, ?)", (*key, self._digest(key)))
             db.execute("COMMIT")
-        except BaseException:
-            db.execute("ROLLBACK")
+        except BaseException as err:
+            if db.in_transaction:
+                db.execute("ROLLBACK")
+            if isinstance(err, sqlite3.Error):
+                raise PcnavError(f"{self.path}: cannot store trial {_trial_name(key)} ({err}); "
+                                 "the trials stored before it are kept") from None
             raise
+        self._verified.add(key)
+
+    def _digest(self, key: tuple[str, int, int]) -> str:
+        """SHA-256 of every row of one trial (see ``_TRIAL_ROWS``)."""
+        digest = hashlib.sha256()
+        for query in _TRIAL_ROWS:
+            for row in self._db.execute(query, key):
+                for value in row:
+                    data = value if isinstance(value, bytes) else repr(value).encode()
+                    digest.update(len(data).to_bytes(8, "little") + data)
+        return digest.hexdigest()
+
+    def verify(self, keys: Iterable[tuple[str, int, int]]) -> None:
+        """Check the stored trials ``keys`` against their checksums (once per store); a
+        trial stored before pcnav kept checksums has none to check. Raises
+        CorruptTrialError naming the first trial that does not match."""
+        for key in sorted(set(keys) - self._verified):
+            row = self._db.execute("SELECT sha256 FROM checksums WHERE world = ? AND "
+                                   "budget = ? AND trial = ?", key).fetchone()
+            if row is not None and row[0] != self._digest(key):
+                raise CorruptTrialError(
+                    f"{self.path}: trial {_trial_name(key)} does not match its checksum "
+                    "(changed after it was stored): move the folder aside and rerun")
+            self._verified.add(key)
 
     def episode_rows(self, keys: Iterable[tuple[str, int, int]] | None = None) -> list[dict]:
         """Episode rows (the columns of EPISODE_COLUMNS), ordered by world, budget, trial,
@@ -233,11 +265,12 @@ class ResultStore:
         cursor = self._db.execute(
             f"SELECT {', '.join(EPISODE_COLUMNS)} FROM episodes "
             "ORDER BY world, budget, trial, episode")
-        wanted = None if keys is None else set(keys)
+        wanted = self.stored_keys() if keys is None else set(keys)
+        self.verify(wanted & self.stored_keys())
         rows = []
         for values in cursor:
             row = dict(zip(EPISODE_COLUMNS, values, strict=True))
-            if wanted is not None and (row["world"], row["budget"], row["trial"]) not in wanted:
+            if (row["world"], row["budget"], row["trial"]) not in wanted:
                 continue
             row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
             rows.append(row)
@@ -251,6 +284,7 @@ class ResultStore:
             "WHERE world = ? AND budget = ? AND trial = ?", key).fetchone()
         if head is None:
             raise KeyError(key)
+        self.verify([key])
         episodes = []
         for values in self._db.execute(
                 f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "

@@ -14,10 +14,12 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -25,7 +27,8 @@ from typing import IO, Any
 from tqdm import tqdm
 
 from pcnav.config import Config, from_dict
-from pcnav.errors import ConfigError, PcnavError
+from pcnav.errors import ConfigError, PcnavError, critical_section
+from pcnav.experiment.folder import check_out_dir, results_folder_lock
 from pcnav.experiment.records import write_episodes_csv
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session, TrialResult
@@ -65,6 +68,11 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
         raise ConfigError(f"{source}: protocol.budgets: must list at least one budget")
     if len(set(protocol.budgets)) != len(protocol.budgets):
         raise ConfigError(f"{source}: protocol.budgets: repeated budget in {protocol.budgets}")
+    planned = len(protocol.worlds) * len(protocol.budgets) * protocol.trials
+    if planned > MAX_TRIALS:
+        raise ConfigError(f"{source}: protocol.trials: {protocol.trials:g} trials per world and "
+                          f"budget make {planned:.3g} trials, more than a sweep plans "
+                          f"({MAX_TRIALS:,})")
     session = Session(cfg)
     names: dict[str, str] = {}
     for i, path in enumerate(protocol.worlds):
@@ -78,6 +86,39 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
         session.cells(path)
         session.optimal_actions(path)
     return session
+
+
+MAX_TRIALS = 10_000_000
+"""The most trials one sweep plans (its list of trials is held in memory)."""
+
+REPLAY_EVENTS_PER_SECOND = 25e6
+"""The path-matrix replay kernel's rate on one core (benchmarks/replay.py), for the
+estimate of :func:`warn_if_long`; the other strategies are slower."""
+
+ONLINE_SECONDS_PER_TRIAL = {"kinematic": 0.05, "dynamic": 10.0}
+"""About the least a trial's four online episodes take, by robot.motion (s)."""
+
+
+def warn_if_long(cfg: Config, workers: int) -> float:
+    """Print a warning on stderr when the whole sweep would take more than an hour of
+    computing even if every trial were fast; returns that estimate (s)."""
+    p = cfg.protocol
+    trials = len(p.worlds) * p.trials
+    seconds = (trials * len(p.budgets) * ONLINE_SECONDS_PER_TRIAL[cfg.robot.motion]
+               + trials * 3 * sum(p.budgets) / REPLAY_EVENTS_PER_SECOND) / workers
+    if seconds > 3600:
+        print(f"pcnav: warning: {trials * len(p.budgets):.3g} trials, up to "
+              f"{3 * max(p.budgets):.3g} replay events each: at least "
+              f"{_duration(seconds)} on {workers} worker(s); Ctrl-C stops, rerunning resumes",
+              file=sys.stderr)
+    return seconds
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("hours", 3600)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.0f} s"
 
 
 def plan(cfg: Config, session: Session) -> list[TrialSpec]:
@@ -96,6 +137,7 @@ _worker_session: Session | None = None
 def _init_worker(config: dict[str, Any]) -> None:
     """Process-pool initialiser: one Session (one set of PyBullet clients) per process."""
     global _worker_session
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers (Ctrl-C)
     _worker_session = Session(from_dict(config, "<worker>"))
 
 
@@ -155,12 +197,24 @@ class Backend:
                                    mp_context=multiprocessing.get_context(START_METHOD),
                                    initializer=_init_worker, initargs=(self.cfg.to_dict(),))
         try:
-            futures = [pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
-                       for s in specs]
-            for future in as_completed(futures):
-                yield future.result()
+            with critical_section():
+                pending = {pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
+                           for s in specs}
+            while pending:
+                with critical_section():  # a signal is raised after the wait, not inside
+                    done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield future.result()
+        except BaseException:
+            # Stopped (a signal, an error storing a result): end the trials in flight now
+            # instead of waiting for them; they rerun on resume.
+            with critical_section():
+                for process in list((pool._processes or {}).values()):
+                    process.terminate()
+            raise
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            with critical_section():
+                pool.shutdown(wait=True, cancel_futures=True)
 
     def _run_dask(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
         from distributed import as_completed as dask_completed
@@ -209,16 +263,18 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
     stdout = stdout or sys.stdout
     out_dir = Path(out_dir)
     session = validate(cfg, source)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise PcnavError(f"--out {out_dir}: exists and is not a folder")
+    check_out_dir(out_dir)
+    warn_if_long(cfg, workers or (os.cpu_count() or 1))
     specs = plan(cfg, session)
     backend = Backend(cfg, session, workers, scheduler)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        with ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
+        with results_folder_lock(out_dir), \
+                ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
             for path in cfg.protocol.worlds:
-                store.check_world(session.world(path), path)
+                store.check_world(session.world(path), path, session.cells(path))
             stored = store.stored_keys()
+            store.verify(stored & {s.key for s in specs})
             todo = [s for s in specs if s.key not in stored]
             left: dict[tuple[str, int], int] = {}
             for spec in todo:
@@ -231,13 +287,15 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             config = cfg.to_dict()
             with tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial",
                       file=sys.stderr, disable=not progress, dynamic_ncols=True) as bar:
-                for result in backend.run(todo):
-                    store.add_trial(result, config)
-                    bar.update(1)
-                    group = (result.world, result.budget)
-                    left[group] -= 1
-                    if left[group] == 0:
-                        bar.write(_group_line(store, specs, *group), file=stdout)
+                with closing(backend.run(todo)) as results:
+                    for result in results:
+                        with critical_section():  # a trial is stored whole, or not at all
+                            store.add_trial(result, config)
+                            bar.update(1)
+                            group = (result.world, result.budget)
+                            left[group] -= 1
+                            if left[group] == 0:
+                                bar.write(_group_line(store, specs, *group), file=stdout)
             rows = store.episode_rows(s.key for s in specs)
             names = [session.world(p).name for p in cfg.protocol.worlds]
             episodes_csv = write_episodes_csv(rows, out_dir / "episodes.csv")
