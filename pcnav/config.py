@@ -18,14 +18,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
 
 
-def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None,
-          above: float | None = None):
-    """A config field with its documentation and (optional) inclusive bounds, or an
-    exclusive lower bound ``above``."""
-    meta = {"doc": doc, "min": min, "max": max, "above": above}
+def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
+    """A config field with its documentation and (optional) inclusive bounds."""
+    meta = {"doc": doc, "min": min, "max": max}
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -53,7 +52,7 @@ class PlaceCellConfig:
     layout: str = param("uniform", "'uniform' (grid below) or a CSV file of x,y,r")
     columns: int = param(20, "uniform grid: cells along x", min=1)
     rows: int = param(28, "uniform grid: cells along y", min=1)
-    radius: float = param(0.16, "uniform grid: field radius of every cell (m)", above=0.0)
+    radius: float = param(0.16, "uniform grid: field radius of every cell (m)", min=0.0)
     alpha: float = param(0.001, "unnormalised activation at the field border", min=0.0, max=1.0)
 
 
@@ -70,6 +69,9 @@ class LearningConfig:
     momentum_same: float = param(0.83, "momentum weight of the previous heading", min=0.0)
     momentum_adjacent: float = param(0.06, "momentum weight of each heading at +-45 deg", min=0.0)
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
+    familiarity: bool = param(False, "after replay, divide the online preferences by 1 + F(s), "
+                              "F(s) = sum_i P_i(s) n_i, n_i cell i's activation summed over the "
+                              "episode so far (pcnav.core.actor_critic.Familiarity)")
     inhibitor: Literal["centre-line", "footprint"] = param(
         "centre-line", "obstacle inhibitor O_ij of the path matrix: 'centre-line' cuts pairs "
         "whose centre-to-centre segment crosses a wall (MODEL.md); 'footprint' also cuts pairs "
@@ -117,7 +119,7 @@ class RobotConfig:
         "kinematic", "'kinematic': moves of exactly one step; 'dynamic': wheels and odometry")
     shape: Literal["point", "body"] = param(
         "point", "'point': the paper's point robot; 'body': pcnav's differential-drive body")
-    step: float = param(0.08, "distance of one action (m)", above=0.0)
+    step: float = param(0.08, "distance of one action (m)", min=0.0)
     body_radius: float = param(0.05, "radius of the robot body's footprint (m)", min=0.0)
     margin: float = param(0.02, "free distance kept beyond the step and the footprint (m)",
                           min=0.0)
@@ -134,18 +136,31 @@ class RobotConfig:
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
     # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
-    time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
+    time_step: float = param(
+        1 / 60, "physics time step = control period (s); at 1/60 with the settings below the "
+        "wheels slip ~0.03 deg of heading per action, as at 1/240 with Bullet's defaults, in "
+        "a quarter of the steps", min=0.0)
     solver_iterations: int = param(
-        30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
-        "heading per action, which odometry cannot see; 30: ~0.01 deg)", min=1)
+        80, "PyBullet constraint-solver iterations per step (at 1/60 s: 30 let the wheels slip "
+        "2x more, 100 ~0.8x), which odometry cannot see", min=1)
+    constraint_solver: Literal["dantzig", "sequential-impulse"] = param(
+        "dantzig", "PyBullet's constraint solver: 'dantzig' (Bullet's MLCP solver with "
+        "Dantzig's pivoting method) or 'sequential-impulse' (Bullet's default; at 1/240 s "
+        "and 30 iterations its wheels slip 3x more)")
+    contact_breaking_threshold: float = param(
+        0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
+        "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
+        "fights the wheel's own; one setting for all clients of a process", min=0.0)
     wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
                                 min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
     max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
                                     min=0.0)
-    max_turn_rate: float = param(8.0, "top turn rate (rad/s)", min=0.0)
-    max_turn_acceleration: float = param(60.0, "turn acceleration and braking limit (rad/s^2)",
-                                         min=0.0)
+    max_turn_rate: float = param(12.0, "top turn rate (rad/s)", min=0.0)
+    max_turn_acceleration: float = param(
+        120.0, "turn acceleration and braking limit (rad/s^2); the wheels then push 1.3 N "
+        "each, half what their friction holds (forward, 3 m/s^2 is half of what tips the "
+        "body onto its back)", min=0.0)
     heading_gain: float = param(10.0, "while driving: turn rate per radian of heading error (1/s)",
                                 min=0.0)
     turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",
@@ -156,6 +171,9 @@ class RobotConfig:
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
                                   min=0.0)
+    contact_margin: float = param(
+        0.05, "dynamic: an action reads wall contacts from the walls within body_radius + "
+        "its distance + this of its start (m); the body cannot reach the others", min=0.0)
     # Odometry noise (dynamic motion only; the kinematic robot refuses it). 0: none.
     wheel_slip: float = param(
         0.0, "dynamic: relative std of each wheel's slip, drawn per wheel once per action: "
@@ -243,8 +261,7 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
             raise ConfigError(f"{where}: must be a list, not {type(value).__name__}")
         args = typing.get_args(hint)
         if origin is list:
-            items = [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
-            return items
+            return [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -264,13 +281,9 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where}: must be a number, not {reprlib.repr(value)}")
-        try:
-            number = float(value)
-        except OverflowError:  # an integer of hundreds of digits
-            number = math.inf
-        if not math.isfinite(number):
+        if isinstance(value, int) and value.bit_length() > 1024 or not math.isfinite(value):
             raise ConfigError(f"{where}: must be finite, not {reprlib.repr(value)}")
-        return number
+        return float(value)
     if hint is str:
         if not isinstance(value, str):
             raise ConfigError(f"{where}: must be a string, not {reprlib.repr(value)}")
@@ -282,8 +295,6 @@ def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> Non
     lo, hi = meta.get("min"), meta.get("max")
     for v in value if isinstance(value, list | tuple) else (value,):
         if isinstance(v, int | float) and not isinstance(v, bool):
-            if meta.get("above") is not None and not v > meta["above"]:
-                raise ConfigError(f"{where}: must be > {meta['above']}, not {reprlib.repr(v)}")
             if lo is not None and v < lo:
                 raise ConfigError(f"{where}: must be >= {lo}, not {reprlib.repr(v)}")
             if hi is not None and v > hi:
@@ -306,8 +317,11 @@ def _section_from_dict(cls: type, data: Any, where: str) -> Any:
     return cls(**values)
 
 
-def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
-    """Build a Config from nested dicts; errors are prefixed by ``source``."""
+def from_dict(data: dict[str, Any], source: str = "<config>",
+              origins: typing.Mapping[str, str] | None = None) -> Config:
+    """Build a Config from nested dicts and check the rules between its keys
+    (pcnav.rules); errors are prefixed by ``source`` and by the ``origins`` (``section.key``
+    -> the command-line text that set it) of the keys they name."""
     sections = {f.name: f for f in dataclasses.fields(Config)}
     unknown = sorted(set(data) - set(sections))
     if unknown:
@@ -320,7 +334,11 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
             built[name] = _section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
-    return Config(**built)
+    cfg = Config(**built)
+    from pcnav.rules import check_rules  # the rules read Config's sections
+
+    check_rules(cfg, source, origins or {})
+    return cfg
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -331,67 +349,52 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         raise ConfigError(f"--set {text!r}: expected section.key=value")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # not TOML, or nested too deeply
         value = raw.strip()
-    except RecursionError:
-        raise ConfigError(f"--set {key.strip()}: value nested too deeply") from None
     return section, name, value
 
 
 def load_config(path: str | Path | None,
-                overrides: typing.Iterable[str | tuple[str, str, Any]] = ()) -> Config:
+                overrides: typing.Iterable[str | tuple] = ()) -> Config:
     """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
-    ``--set`` texts ``section.key=value``, or (section, key, value) triples of values a
-    command line flag has already parsed. Both are checked like values in the file.
+    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of
+    values a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named
+    by errors). Both are checked like values in the file.
 
-    Relative world paths in ``[protocol].worlds`` and a relative place-cell CSV
-    (``[place_cells].layout``) are resolved against the config file's folder, so a
-    config runs the same from any working directory.
+    ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
+    in ``[protocol].worlds`` are resolved against the config file's folder, so a config
+    runs the same from any working directory; a name that is no file there is a bundled
+    world's (``M104``).
     """
     data: dict[str, Any] = {}
     source = "<defaults>"
+    origins: dict[str, str] = {}
     if path is not None:
-        path = Path(path)
+        path = config_file(path)
         source = str(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ConfigError(f"{path}: no such file") from None
+            raise ConfigError(f"{path}: no such file, nor a bundled config (pcnav list)") from None
         except (OSError, UnicodeDecodeError) as err:
             raise ConfigError(f"{path}: cannot read ({err})") from None
-        except tomllib.TOMLDecodeError as err:
+        except (tomllib.TOMLDecodeError, RecursionError) as err:  # (too deeply nested)
             raise ConfigError(f"{path}: not valid TOML ({err})") from None
-        except RecursionError:
-            raise ConfigError(f"{path}: arrays or tables nested too deeply") from None
         worlds = data.get("protocol", {}).get("worlds") if isinstance(
             data.get("protocol"), dict) else None
         if isinstance(worlds, list):
             data["protocol"]["worlds"] = [
-                str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
-                else w for w in worlds]
-        cells = data.get("place_cells")
-        layout = cells.get("layout") if isinstance(cells, dict) else None
-        if isinstance(layout, str) and layout != "uniform" and not Path(layout).is_absolute():
-            cells["layout"] = str((path.parent / layout).resolve())
+                str(world_file(w, path.parent).resolve()) if isinstance(w, str) else w
+                for w in worlds]
     for override in overrides:
-        section, name, value = (parse_override(override) if isinstance(override, str)
-                                else override)
+        if isinstance(override, str):
+            section, name, value = parse_override(override)
+            origins[f"{section}.{name}"] = f"--set {override}"
+        else:
+            section, name, value, *flag = override
+            origins[f"{section}.{name}"] = flag[0] if flag else f"{section}.{name} of a flag"
         if not isinstance(data.setdefault(section, {}), dict):
             raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
-    return from_dict(data, source)
+    return from_dict(data, source, origins)
 
-
-def to_toml(cfg: Config | None = None) -> str:
-    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
-    cfg = cfg or Config()
-    data = cfg.to_dict()
-    lines = []
-    for section in dataclasses.fields(Config):
-        cls = typing.get_type_hints(Config)[section.name]
-        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
-        for f in dataclasses.fields(cls):
-            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
-                         f"# {f.metadata['doc']}")
-        lines.append("")
-    return "\n".join(lines)

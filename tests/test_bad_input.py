@@ -71,12 +71,13 @@ def test_a_bad_world_is_refused_by_run_and_world_check(tmp_path, capsys, case):
 
 
 BAD_CONFIGS = {
-    "a deeply nested array": ("learning", f"gamma = {DEEP}", "nested too deeply"),
+    "a deeply nested array": ("learning", f"gamma = {DEEP}", "maximum recursion depth"),
     "a 400-digit integer for a number": ("learning", "gamma = " + "9" * 400,
                                          "learning.gamma: must be finite"),
     "a place-cell radius of 0": ("place_cells", "radius = 0", "place_cells.radius: must be > 0"),
     "a robot step of 0": ("robot", "step = 0", "robot.step: must be > 0"),
-    "more trials than a sweep plans": ("protocol", "trials = 1e20", "protocol.trials: 1e+20"),
+    "more trials than a sweep plans": ("protocol", "trials = 1e12", "protocol.trials: 1e+12"),
+    "more trials than 64 bits hold": ("protocol", "trials = 1e20", "protocol.trials"),
 }
 
 

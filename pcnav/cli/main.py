@@ -36,7 +36,9 @@ COMMANDS = (
     "pcnav.cli.stuck",
     "pcnav.cli.budget_curve",
     "pcnav.cli.noise_sweep",
+    "pcnav.cli.generalization",
     "pcnav.cli.compare",
+    "pcnav.cli.listing",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 
