@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import reprlib
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -253,15 +254,14 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         choices = typing.get_args(hint)
         if value not in choices:
             raise ConfigError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
-                              f"not {value!r}")
+                              f"not {reprlib.repr(value)}")
         return value
     if origin in (tuple, list):
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{where}: must be a list, not {type(value).__name__}")
         args = typing.get_args(hint)
         if origin is list:
-            items = [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
-            return items
+            return [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -270,23 +270,23 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in pairs)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where}: must be true or false, not {value!r}")
+            raise ConfigError(f"{where}: must be true or false, not {reprlib.repr(value)}")
         return value
     if hint is int:
         if isinstance(value, float) and value.is_integer():
             value = int(value)  # lets budgets be written 16e6
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: must be an integer, not {value!r}")
+            raise ConfigError(f"{where}: must be an integer, not {reprlib.repr(value)}")
         return value
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where}: must be a number, not {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: must be finite, not {value!r}")
+            raise ConfigError(f"{where}: must be a number, not {reprlib.repr(value)}")
+        if isinstance(value, int) and value.bit_length() > 1024 or not math.isfinite(value):
+            raise ConfigError(f"{where}: must be finite, not {reprlib.repr(value)}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: must be a string, not {value!r}")
+            raise ConfigError(f"{where}: must be a string, not {reprlib.repr(value)}")
         return value
     raise TypeError(f"unsupported config type {hint!r} at {where}")  # a bug, not bad input
 
@@ -296,9 +296,9 @@ def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> Non
     for v in value if isinstance(value, list | tuple) else (value,):
         if isinstance(v, int | float) and not isinstance(v, bool):
             if lo is not None and v < lo:
-                raise ConfigError(f"{where}: must be >= {lo}, not {v!r}")
+                raise ConfigError(f"{where}: must be >= {lo}, not {reprlib.repr(v)}")
             if hi is not None and v > hi:
-                raise ConfigError(f"{where}: must be <= {hi}, not {v!r}")
+                raise ConfigError(f"{where}: must be <= {hi}, not {reprlib.repr(v)}")
 
 
 def _section_from_dict(cls: type, data: Any, where: str) -> Any:
@@ -349,7 +349,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         raise ConfigError(f"--set {text!r}: expected section.key=value")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # not TOML, or nested too deeply
         value = raw.strip()
     return section, name, value
 
@@ -378,7 +378,7 @@ def load_config(path: str | Path | None,
             raise ConfigError(f"{path}: no such file, nor a bundled config (pcnav list)") from None
         except (OSError, UnicodeDecodeError) as err:
             raise ConfigError(f"{path}: cannot read ({err})") from None
-        except tomllib.TOMLDecodeError as err:
+        except (tomllib.TOMLDecodeError, RecursionError) as err:  # (too deeply nested)
             raise ConfigError(f"{path}: not valid TOML ({err})") from None
         worlds = data.get("protocol", {}).get("worlds") if isinstance(
             data.get("protocol"), dict) else None

@@ -12,6 +12,7 @@ the whole layout is redrawn.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,7 +174,8 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
                    name: str | None = None, wall_length: tuple[float, float] | None = None,
                    random_starts: int = 0, random_goal: bool = False,
                    min_distance: float = MIN_DISTANCE, max_layouts: int = MAX_LAYOUTS,
-                   wall_draws: int = WALL_DRAWS) -> World:
+                   wall_draws: int = WALL_DRAWS,
+                   progress: Callable[[int], None] | None = None) -> World:
     """A valid world of ``n_walls`` random walls, the same for the same seed.
 
     cfg: arena, starts, goal and wall recipe (None: MODEL.md's); footprint: the robot
@@ -185,7 +187,7 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
     the least distance between any two random points and between a random point and
     the fixed goal or starts it must keep away from (m). Raises WorldError when no valid
     layout turns up within ``max_layouts`` layouts, or at once when the request cannot
-    be met.
+    be met. ``progress(k)`` is called as layout k (1, 2, ...) is drawn.
     """
     cfg = cfg or WorldConfig()
     footprint = footprint or Footprint.of(BODY)
@@ -209,7 +211,9 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
     clearance = footprint.clearance + step  # a random point has room for one step all round
     packed = 0
     placed = 0
-    for _ in range(max_layouts):
+    for layout in range(1, max_layouts + 1):
+        if progress is not None:
+            progress(layout)
         walls = _draw_walls(n_walls, rng, cfg, lengths, wall_draws)
         if walls is None:
             continue
