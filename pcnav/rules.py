@@ -40,6 +40,8 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
     for key in ("step", "time_step"):
         if getattr(robot, key) <= 0.0:
             yield (f"robot.{key}",), f"must be > 0, not {getattr(robot, key)!r}"
+    if cfg.place_cells.radius <= 0.0:
+        yield ("place_cells.radius",), f"must be > 0, not {cfg.place_cells.radius!r}"
     for key, values in (("budgets", protocol.budgets), ("trials", [protocol.trials]),
                         ("max_actions", [protocol.max_actions])):
         for value in values:

@@ -6,7 +6,8 @@ from PIL import Image
 from sweep_helpers import stored_tiny_run
 
 from pcnav.cli.main import main
-from pcnav.experiment.store import ResultStore, open_stored_trial
+from pcnav.experiment.results import open_stored_trial
+from pcnav.experiment.store import ResultStore
 from pcnav.report.animation import TopView, TrialAnimation, frame_indices, headings_along
 
 

@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def animate(args: argparse.Namespace) -> int:
-    from pcnav.experiment.store import open_stored_trial
+    from pcnav.experiment.results import open_stored_trial
     from pcnav.report.animation import TrialAnimation, animate_trial
 
     trial = integer("--trial", args.trial)

@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def trajectory(args: argparse.Namespace) -> int:
-    from pcnav.experiment.store import open_stored_trial
+    from pcnav.experiment.results import open_stored_trial
     from pcnav.report.plots import save_figure
     from pcnav.report.trajectories import plot_episode_grid, trial_title
 

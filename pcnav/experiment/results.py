@@ -13,19 +13,22 @@
 
 Opening refuses a path that is not a results folder of ``pcnav run`` (one line,
 :class:`ResultsError`), and never writes to the folder. ``write_trajectories_csv`` is
-``pcnav export``: every trajectory as one tidy CSV.
+``pcnav export``: every trajectory as one tidy CSV. ``open_stored_trial`` reads one
+trial with the session it ran in rebuilt (``pcnav animate``, ``stuck``, ``plot``).
 """
 
 from __future__ import annotations
 
 import csv
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from pcnav.config import Config, from_dict
 from pcnav.errors import PcnavError
-from pcnav.experiment.records import EpisodeRecord
+from pcnav.experiment.records import EpisodeRecord, TrialResult
 from pcnav.experiment.store import ResultsMismatchError, ResultStore
+from pcnav.experiment.trial import Session
 from pcnav.files import atomic_path
 from pcnav.report.tables import format_budget
 
@@ -97,6 +100,77 @@ class Results:
             raise ResultsError(f"{self.folder}: no trial {trial} of {world} "
                                f"RB={format_budget(int(budget))}") from None
         return from_dict(data, f"{self.folder} trial config")
+
+
+class StoredTrialError(PcnavError):
+    """A results folder, world, budget or trial that is not stored, or whose world file
+    is gone."""
+
+
+@dataclass
+class StoredTrial:
+    """A trial read back from a results folder, with the session it ran in rebuilt from
+    its own stored config (same worlds, place cells and simulator settings)."""
+
+    result: TrialResult
+    config: Config
+    session: Session
+    world_path: str
+
+    @property
+    def world(self):
+        return self.session.world(self.world_path)
+
+    @property
+    def cells(self):
+        return self.session.cells(self.world_path)
+
+
+def _choose(label: str, flag: str, wanted, available: list):
+    if wanted is None:
+        if len(available) != 1:
+            raise StoredTrialError(f"the results hold {len(available)} {label}s "
+                                   f"({', '.join(map(str, available))}): choose one with {flag}")
+        return available[0]
+    if wanted not in available:
+        raise StoredTrialError(f"{flag} {wanted}: no such {label} in the results "
+                               f"(stored: {', '.join(map(str, available))})")
+    return wanted
+
+
+def open_stored_trial(folder: str | Path, trial: int, world: str | None = None,
+                      budget: int | None = None) -> StoredTrial:
+    """Read one trial of ``folder/results.sqlite`` (written by ``pcnav run``) and rebuild
+    its session from the config it ran under.
+
+    ``world``/``budget`` may be omitted when the folder holds only one. Raises
+    StoredTrialError (one line) for a missing folder or store, an unknown world, budget
+    or trial, or a world file that is not there any more.
+    """
+    folder = Path(folder)
+    store_path = folder / "results.sqlite"
+    if not folder.is_dir():
+        raise StoredTrialError(f"{folder}: no such results folder")
+    if not store_path.is_file():
+        raise StoredTrialError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
+    with ResultStore.read(store_path) as store:
+        keys = store.stored_keys()
+        if not keys:
+            raise StoredTrialError(f"{store_path}: holds no trials yet")
+        name = _choose("world", "--world", world, sorted({w for w, _, _ in keys}))
+        rb = _choose("budget", "--budget", budget, sorted({b for w, b, _ in keys if w == name}))
+        trials = sorted(t for w, b, t in keys if (w, b) == (name, rb))
+        if trial not in trials:
+            raise StoredTrialError(f"--trial {trial}: no such trial of {name} "
+                                   f"RB={format_budget(rb)} (stored: {trials[0]}-{trials[-1]})")
+        result = store.load_trial(name, rb, trial)
+        cfg = from_dict(store.trial_config(name, rb, trial), f"{store_path} trial config")
+    session = Session(cfg)
+    for path in cfg.protocol.worlds:
+        if Path(path).is_file() and session.world(path).name == name:
+            return StoredTrial(result, cfg, session, path)
+    raise StoredTrialError(f"world {name}: none of the trial's world files is there any more "
+                           f"({', '.join(cfg.protocol.worlds)})")
 
 
 def open_results(folder: str | Path) -> Results:

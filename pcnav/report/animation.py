@@ -152,7 +152,7 @@ class TrialAnimation:
     @classmethod
     def of(cls, stored) -> TrialAnimation:
         """The animation of a trial read back from a results folder
-        (a ``pcnav.experiment.store.StoredTrial``)."""
+        (a ``pcnav.experiment.results.StoredTrial``)."""
         return cls(world=stored.world, cells=stored.cells.centres,
                    robot_radius=robot_drawn_radius(stored.config.robot), trial=stored.result)
 

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.errors import PcnavError
-from pcnav.experiment.store import open_stored_trial
+from pcnav.experiment.results import open_stored_trial
 from pcnav.experiment.trial import Session, TrialRun
 from pcnav.geometry import HEADINGS
 from pcnav.report.plots import new_axes, plot_world
