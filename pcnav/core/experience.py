@@ -19,6 +19,7 @@ import numba
 import numpy as np
 
 from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.chunks import chunks
 from pcnav.core.kernels import (
     learn,
     learn_reference,
@@ -132,13 +133,18 @@ def _reference_loop(arrays, ac: ActorCritic, budget: int, bound: float,
     state[:] = s
 
 
+CHUNK_EVENTS = 1 << 21
+"""Draws per kernel call (~0.15 s; see :mod:`pcnav.core.chunks`)."""
+
+
 def experience_replay(buffer: ExperienceBuffer, actor_critic: ActorCritic, budget: int,
-                      seed: int, bound: float = 0.0, reference: bool = False) -> ReplayStats:
+                      seed: int, bound: float = 0.0, reference: bool = False,
+                      chunk: int = CHUNK_EVENTS) -> ReplayStats:
     """Replay ``budget`` transitions drawn uniformly from ``buffer``; updates V/Q in place.
 
     bound > 0: actor weights clipped to [-bound, bound] after each update.
     reference=True runs the plain-Python loop (slow; for tests). An empty buffer
-    gives no event.
+    gives no event. The kernel runs ``chunk`` draws at a time (the same draws).
     """
     start = time.perf_counter()
     stats = ReplayStats()
@@ -148,10 +154,11 @@ def experience_replay(buffer: ExperienceBuffer, actor_critic: ActorCritic, budge
             _reference_loop(buffer.arrays(), actor_critic, int(budget), float(bound), state)
         else:
             lc = actor_critic.cfg
-            _experience_kernel(*buffer.arrays(), actor_critic.V, actor_critic.Q,
-                               float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-                               lc.actor_rule == "policy-gradient", float(bound), int(budget),
-                               state)
+            for events in chunks(int(budget), chunk):
+                _experience_kernel(*buffer.arrays(), actor_critic.V, actor_critic.Q,
+                                   float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
+                                   lc.actor_rule == "policy-gradient", float(bound), events,
+                                   state)
         stats.events = stats.sequences = int(budget)
         stats.mean_sequence_length = 1.0
     stats.seconds = time.perf_counter() - start

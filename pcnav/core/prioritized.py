@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.chunks import chunks
 from pcnav.core.kernels import learn, learn_reference, state_value, state_value_reference
 from pcnav.core.replay import ReplayStats, ReplayTables
 
@@ -128,24 +129,31 @@ def _delta(V, m, i, targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p, next_ptr,
-                  next_idx, next_p, next_row, source, eligible, pred_ptr, pred_pairs, V, Q, gamma,
-                  alpha_v, alpha_q, policy_gradient, bound, theta, budget, centre_next):
-    """The prioritised-sweeping loop; updates V and Q in place; returns the events.
-
-    centre_next: the next state of pair i -> j is the centre of j (its row in the
-    next-state table is j's row in the centre table)."""
-    n_pairs = targets.shape[0]
-    heap = np.empty(n_pairs, dtype=np.int64)
-    pos = np.full(n_pairs, -1, dtype=np.int64)
-    prio = np.zeros(n_pairs)
-    pi = np.empty(8)
+def _fill_queue(targets, goal_cell, act_ptr, act_idx, act_p, next_ptr, next_idx, next_p,
+                next_row, source, eligible, V, gamma, theta, heap, pos, prio):
+    """Queue every eligible pair by |delta| (heap, pos, prio filled in place); returns
+    the queue's size."""
     size = 0
-    for m in range(n_pairs):
+    for m in range(targets.shape[0]):
         if eligible[m]:
             d = _delta(V, m, source[m], targets, goal_cell, act_ptr, act_idx, act_p,
                        next_ptr, next_idx, next_p, next_row, gamma)
             size = _set_priority(heap, pos, prio, size, m, abs(d), theta)
+    return size
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p, next_ptr,
+                  next_idx, next_p, next_row, source, eligible, pred_ptr, pred_pairs, V, Q, gamma,
+                  alpha_v, alpha_q, policy_gradient, bound, theta, budget, centre_next,
+                  heap, pos, prio, size):
+    """At most ``budget`` events of the prioritised-sweeping loop on the queue (heap,
+    pos, prio, size; see :func:`_fill_queue`); updates V, Q and the queue in place;
+    returns the events and the queue's size.
+
+    centre_next: the next state of pair i -> j is the centre of j (its row in the
+    next-state table is j's row in the centre table)."""
+    pi = np.empty(8)
     events = 0
     while events < budget and size > 0:
         m = heap[0]
@@ -175,7 +183,7 @@ def _sweep_kernel(row_ptr, targets, actions, goal_cell, act_ptr, act_idx, act_p,
                     d = _delta(V, m2, source[m2], targets, goal_cell, act_ptr, act_idx, act_p,
                                next_ptr, next_idx, next_p, next_row, gamma)
                 size = _set_priority(heap, pos, prio, size, m2, abs(d), theta)
-    return events
+    return events, size
 
 
 # ------------------------------------------------------- plain-Python reference
@@ -231,14 +239,19 @@ def _centre_next(tables: ReplayTables) -> bool:
                 and np.array_equal(tables.next_p, tables.act_p))
 
 
+CHUNK_EVENTS = 1 << 16
+"""Events per kernel call (~0.15 s; see :mod:`pcnav.core.chunks`)."""
+
+
 def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget: int,
-                         theta: float, bound: float = 0.0,
-                         reference: bool = False) -> ReplayStats:
+                         theta: float, bound: float = 0.0, reference: bool = False,
+                         chunk: int = CHUNK_EVENTS) -> ReplayStats:
     """At most ``budget`` prioritised-sweeping events on the tables' pairs; updates V/Q.
 
     theta: the priority threshold (>= 0); bound > 0: actor weights clipped to
     [-bound, bound] after each update. Deterministic: no random draw at all.
-    reference=True runs the plain-Python loop (slow; for tests).
+    reference=True runs the plain-Python loop (slow; for tests). The kernel runs at most
+    ``chunk`` events at a time, its queue carried over (the same events).
     """
     start = time.perf_counter()
     model = SweepModel(tables)
@@ -249,13 +262,24 @@ def prioritized_sweeping(tables: ReplayTables, actor_critic: ActorCritic, budget
                       pred_ptr=model.pred_ptr.tolist(), pred_pairs=model.pred_pairs.tolist())
         events = _reference_loop(arrays, actor_critic, float(theta), int(budget), float(bound))
     else:
-        events = int(_sweep_kernel(
-            tables.row_ptr, tables.targets, tables.actions, tables.goal_cell, tables.act_ptr,
-            tables.act_idx, tables.act_p, tables.next_ptr, tables.next_idx, tables.next_p,
-            tables.next_row, model.source, model.eligible, model.pred_ptr, model.pred_pairs,
-            actor_critic.V, actor_critic.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-            lc.actor_rule == "policy-gradient", float(bound), float(theta), int(budget),
-            _centre_next(tables)))
+        t, n_pairs = tables, len(tables.targets)
+        heap, pos, prio = (np.empty(n_pairs, dtype=np.int64), np.full(n_pairs, -1, np.int64),
+                           np.zeros(n_pairs))
+        size = _fill_queue(t.targets, t.goal_cell, t.act_ptr, t.act_idx, t.act_p, t.next_ptr,
+                           t.next_idx, t.next_p, t.next_row, model.source, model.eligible,
+                           actor_critic.V, float(lc.gamma), float(theta), heap, pos, prio)
+        events, centre_next = 0, _centre_next(tables)
+        for most in chunks(int(budget), chunk):
+            done, size = _sweep_kernel(
+                t.row_ptr, t.targets, t.actions, t.goal_cell, t.act_ptr, t.act_idx, t.act_p,
+                t.next_ptr, t.next_idx, t.next_p, t.next_row, model.source, model.eligible,
+                model.pred_ptr, model.pred_pairs, actor_critic.V, actor_critic.Q,
+                float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
+                lc.actor_rule == "policy-gradient", float(bound), float(theta), most,
+                centre_next, heap, pos, prio, size)
+            events += int(done)
+            if done < most:  # the queue ran empty
+                break
     stats = ReplayStats(events=events, sequences=events,
                         mean_sequence_length=1.0 if events else 0.0,
                         converged=events < budget)
