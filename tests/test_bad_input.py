@@ -150,3 +150,13 @@ def test_a_damaged_results_database_is_refused(tmp_path, capsys):
                      "--workers", "1"], str(database), "damaged")
     refused(capsys, ["animate", str(out), "--trial", "0", "--out", str(tmp_path / "a.gif")],
             str(database), "damaged")
+
+
+def test_ten_thousand_valid_walls_are_refused_at_once_with_the_limit(tmp_path, capsys):
+    walls = [f"[{-49 + c:.1f}, {-49 + r:.1f}, {-48.75 + c:.2f}, {-49 + r:.1f}]"
+             for r in range(100) for c in range(100)]  # 0.25 m walls 1 m apart
+    world = tmp_path / "big.toml"
+    world.write_text('arena = [-50.0, 50.0, -50.0, 50.0]\ngoal = [49.5, 49.5]\n'
+                     'starts = [[-49.5, -49.5]]\nwalls = [' + ", ".join(walls) + "]\n")
+    refused(capsys, ["world", "check", str(world)], f"10000 interior walls, more than the "
+            f"{MAX_WALLS} pcnav plans over")
