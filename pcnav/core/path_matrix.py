@@ -48,6 +48,13 @@ STEP_SLACK = 1.5
 dynamic move may overshoot its step)."""
 
 
+def too_long_step(key: int, n_cells: int, max_step: float) -> ValueError:
+    """The error of an update bringing together the cells of pair key = i * n_cells + j."""
+    return ValueError(
+        f"path matrix: cells {key // n_cells} and {key % n_cells} are both active across one "
+        f"step but farther apart than r_i + r_j + max_step ({max_step} m): the step is too long")
+
+
 class PathMatrix:
     """A sparse N x N matrix of connection strengths c_ij, zero at the start of a trial.
 
@@ -118,11 +125,7 @@ class PathMatrix:
         inside = at < len(self._keys)
         found[inside] = self._keys[at[inside]] == keys[inside]
         if not found.all():
-            far = keys[~found][0]
-            raise ValueError(
-                f"path matrix: cells {far // self.n_cells} and {far % self.n_cells} are both "
-                f"active across one step but farther apart than r_i + r_j + max_step "
-                f"({self.max_step} m): the step is too long")
+            raise too_long_step(int(keys[~found][0]), self.n_cells, self.max_step)
         free = self.inhibitor[at]
         self.values[at[free]] += term[free]
 

@@ -17,8 +17,10 @@ from dataclasses import asdict
 import numpy as np
 
 from pcnav.config import Config
+from pcnav.core import numpy_arithmetic
 from pcnav.core.actor_critic import ActorCritic, Familiarity
 from pcnav.core.experience import ExperienceBuffer
+from pcnav.core.online import CompiledStep, ReferenceStep
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import ReplayStats
@@ -176,37 +178,39 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
                 world: World, start_xy: np.ndarray, max_actions: int,
                 rng: np.random.Generator, experience: ExperienceBuffer | None = None, *,
                 sim_rng: np.random.Generator | None = None,
-                familiarity: Familiarity | None = None) -> dict:
+                familiarity: Familiarity | None = None, compiled: bool = True) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
 
     Every transition is also appended to ``experience`` when given (experience replay).
     familiarity: the episode's fresh :class:`Familiarity`, when the policy uses it.
     sim_rng: the simulator's noise generator (see ``Simulator.reset``; None: keep its own).
+    compiled: the learner's step in numba (:class:`CompiledStep`, when numpy's arithmetic
+    is reachable from it) rather than numpy (:class:`ReferenceStep`); the same episode.
 
     The learner sees the pose the robot reports (odometry in dynamic mode); the goal
     is reached when the TRUE position is within the goal radius.
     """
+    use_compiled = compiled and numpy_arithmetic.available()
+    learner_step = (CompiledStep if use_compiled else ReferenceStep)(cells, learner, path_matrix,
+                                                                     familiarity)
     sim.reset(start_xy, heading=0.0, rng=sim_rng)
     pose = sim.pose()
     true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
-    idx, raw, p = cells.activations(pose[:2])
+    learner_step.start(pose[:2])
     previous, contacts, reached = None, 0, False
     actions = 0
     while actions < max_actions and not reached:
-        mask = sim.action_mask()
-        f = 0.0 if familiarity is None else familiarity.visit(idx, p)
-        action = learner.act(rng, idx, p, mask, previous, f)
+        action = learner_step.act(rng, sim.action_mask(), previous)
         contacts += sim.step(action)
         actions += 1
         pose = sim.pose()
         true_pose = sim.true_pose()
         reached = world.at_goal(true_pose[:2])
-        next_idx, next_raw, next_p = cells.activations(pose[:2])
-        learner.update(idx, p, action, float(reached), next_idx, next_p, reached, mask=mask)
-        path_matrix.update(idx, raw, next_idx, next_raw)
+        learner_step.learn(action, pose[:2], reached)
         if experience is not None:
+            idx, p, next_idx, next_p = learner_step.transition
             experience.append(idx, p, action, float(reached), next_idx, next_p, reached)
-        idx, raw, p, previous = next_idx, next_raw, next_p, action
+        previous = action
         true_xy.append(true_pose[:2])
         odometry_xy.append(pose[:2])
     return {"actions": actions, "reached_goal": reached, "capped": not reached,
