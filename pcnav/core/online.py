@@ -93,7 +93,6 @@ class CompiledStep:
         self.flags = np.array([cfg.momentum, cfg.actor_rule == "policy-gradient",
                                path_matrix.rule == "johnson-redish", self.familiar],
                               dtype=np.int64)
-        self.mask = np.zeros(N_ACTIONS, dtype=np.bool_)
         self.pi = np.zeros(N_ACTIONS)  # the masked softmax at the current state, unbiased
         self.scratch = np.zeros(8 * width * width + 64)
         self.places = np.zeros(4 * width * width, dtype=np.int64)
@@ -108,21 +107,21 @@ class CompiledStep:
     def act(self, rng: np.random.Generator, mask: np.ndarray, previous: int | None) -> int:
         """An action at the current state, free in mask (8,) bool; previous: the last action.
         Draws one ``rng.random()``, as ``rng.choice(8, p=pi)`` does."""
-        self.mask[:] = mask
         action = _act(arith.ADDRESSES, self.learner.Q, self.counts, self.idx, self.p, self.count,
-                    self.mask, rng.random(), -1 if previous is None else previous,
-                      self.momentum, self.flags, self.pi, self.scratch, self.pointers)
+                      np.asarray(mask, dtype=np.bool_), rng.random(),
+                      -1 if previous is None else previous, self.momentum, self.flags, self.pi,
+                      self.scratch, self.pointers)
         if action < 0:
             raise ValueError("no free action: the policy is undefined")
         return action
 
     def learn(self, action: int, xy, reached: bool) -> None:
         """TD and path-matrix updates for ``action`` having led to xy (2,) m."""
-        x, y = np.asarray(xy, dtype=float)
         pm = self.path_matrix
-        far = _learn(arith.ADDRESSES, *self.grid, x, y, action, float(reached), reached,
-                     self.learner.V, self.learner.Q, pm.indptr, pm.indices, pm.inhibitor,
-                     pm.values, self.idx, self.raw, self.p, self.count, self.mask, self.pi,
+        far = _learn(arith.ADDRESSES, *self.grid, np.asarray(xy, dtype=float), action,
+                     float(reached), reached, self.learner.V, self.learner.Q, pm.indptr,
+                     pm.indices, pm.inhibitor, pm.values, self.idx, self.raw, self.p, self.count,
+                     self.pi,
                      self.params, self.flags, self.scratch, self.places, self.pointers)
         if far >= 0:
             raise too_long_step(far, pm.n_cells, pm.max_step)
@@ -261,14 +260,14 @@ def _find(indptr, indices, i, j):
 
 
 @numba.njit(cache=True)
-def _learn(addresses, centres, radii, order, bin_ptr, grid, shape, x, y, action, reward,
-           terminal, V, Q, indptr, indices, inhibitor, values, idx, raw, p, count, mask, pi,
+def _learn(addresses, centres, radii, order, bin_ptr, grid, shape, xy, action, reward,
+           terminal, V, Q, indptr, indices, inhibitor, values, idx, raw, p, count, pi,
            params, flags, scratch, places, pointers):
-    """ReferenceStep.learn: activations at (x, y), TD(0) and path-matrix updates, then the
+    """ReferenceStep.learn: activations at xy, TD(0) and path-matrix updates, then the
     state shifts (previous <- current <- next). Returns -1, or (path matrix unchanged) the
     first pair i * N + j farther apart than the path matrix allows."""
-    _activations(addresses, centres, radii, order, bin_ptr, grid, shape, x, y, idx[2], raw[2],
-                 p[2], count, 2, scratch, pointers)
+    _activations(addresses, centres, radii, order, bin_ptr, grid, shape, xy[0], xy[1], idx[2],
+                 raw[2], p[2], count, 2, scratch, pointers)
     k0, k1 = count[1], count[2]
     i0, p0, r0, i1, p1, r1 = idx[1], p[1], raw[1], idx[2], p[2], raw[2]
     # the path matrix first (nothing changes if it refuses the step)
