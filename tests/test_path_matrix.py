@@ -97,3 +97,21 @@ def test_a_clearance_cuts_segments_passing_close_to_a_wall_tip_and_nothing_else(
     # Only the obstacles count: the same wall given as a plain wall (no crossing) is harmless.
     beside = PathMatrix(cells, tip_wall, clearance=0.1, obstacles=np.zeros((0, 4)))
     assert beside.inhibitor.all()
+
+
+def test_the_wall_screen_gives_every_pair_the_dense_answer():
+    """free_segments against every segment tested with every wall, in a cluttered world."""
+    from pcnav.core.path_matrix import free_segments
+    from pcnav.geometry import crosses_any_wall, segment_distances
+    from pcnav.sim.worldgen import generate_world
+
+    world = generate_world(40, seed=4)
+    rng = np.random.default_rng(0)
+    a = rng.uniform([-1.1, -1.5], [1.1, 1.5], (4000, 2))
+    b = a + rng.uniform(-0.45, 0.45, (4000, 2))
+    walls, obstacles = world.segments(), np.asarray(world.walls, dtype=float)
+    crossing = crosses_any_wall(a, b, walls)
+    near = segment_distances(np.hstack([a, b]), obstacles).min(axis=1) < 0.06
+    assert 100 < crossing.sum() < 3900 and (near & ~crossing).sum() > 100
+    np.testing.assert_array_equal(free_segments(a, b, walls, obstacles, 0.0), ~crossing)
+    np.testing.assert_array_equal(free_segments(a, b, walls, obstacles, 0.06), ~crossing & ~near)

@@ -55,6 +55,51 @@ def too_long_step(key: int, n_cells: int, max_step: float) -> ValueError:
         f"step but farther apart than r_i + r_j + max_step ({max_step} m): the step is too long")
 
 
+SCREEN_TILE = 0.5
+"""Side (m) of the square tiles by which :func:`free_segments` screens the walls."""
+
+
+def free_segments(a: np.ndarray, b: np.ndarray, walls: np.ndarray, obstacles: np.ndarray | None,
+                  clearance: float) -> np.ndarray:
+    """(M,) bool O_ij of the segments a[m] -> b[m]: no proper crossing of one of ``walls``
+    (K, 4) and, with clearance > 0, no point within ``clearance`` of one of ``obstacles``.
+
+    The same answer as testing every segment against every wall, in time that grows
+    with the segments and the walls near them: segments are grouped by the tile of
+    their first end, and each group is tested against the walls whose bounding boxes
+    come within its reach (the longest segment plus the clearance plus 1 um) of the
+    tile; a wall farther can neither cross a segment nor come within the clearance.
+    """
+    free = np.ones(len(a), dtype=bool)
+    if len(a) == 0:
+        return free
+    checks = [(walls, None)]
+    if clearance > 0.0 and obstacles is not None and len(obstacles):
+        checks.append((obstacles, clearance))
+    reach = float(np.linalg.norm(b - a, axis=1).max()) + clearance + 1e-6
+    origin = a.min(axis=0)
+    tile = np.floor((a - origin) / SCREEN_TILE).astype(np.int64)
+    key = tile[:, 0] * (tile[:, 1].max() + 1) + tile[:, 1]
+    order = np.argsort(key, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(key[order]) != 0])
+    for group in np.split(order, starts[1:]):
+        low = origin + tile[group[0]] * SCREEN_TILE - reach
+        high = low + SCREEN_TILE + 2 * reach
+        for segments, within in checks:
+            near = ((np.minimum(segments[:, 0], segments[:, 2]) <= high[0])
+                    & (np.maximum(segments[:, 0], segments[:, 2]) >= low[0])
+                    & (np.minimum(segments[:, 1], segments[:, 3]) <= high[1])
+                    & (np.maximum(segments[:, 1], segments[:, 3]) >= low[1]))
+            if not near.any():
+                continue
+            if within is None:
+                free[group] &= ~crosses_any_wall(a[group], b[group], segments[near])
+            else:
+                distances = segment_distances(np.hstack([a[group], b[group]]), segments[near])
+                free[group] &= distances.min(axis=1) >= within
+    return free
+
+
 class PathMatrix:
     """A sparse N x N matrix of connection strengths c_ij, zero at the start of a trial.
 
@@ -80,10 +125,9 @@ class PathMatrix:
         distance = np.linalg.norm(centres[i] - centres[j], axis=1)
         close = distance <= radii[i] + radii[j] + self.max_step + 1e-12
         i, j = i[close], j[close]
-        free = ~crosses_any_wall(centres[i], centres[j], np.asarray(walls, dtype=float))
-        if clearance > 0.0 and obstacles is not None and len(obstacles):
-            segments = np.hstack([centres[i], centres[j]])
-            free &= segment_distances(segments, obstacles).min(axis=1) >= clearance
+        free = free_segments(centres[i], centres[j], np.asarray(walls, dtype=float).reshape(-1, 4),
+                             None if obstacles is None else
+                             np.asarray(obstacles, dtype=float).reshape(-1, 4), clearance)
         if not inhibitor:
             free = np.ones_like(free)
         rows, cols = np.concatenate([i, j]), np.concatenate([j, i])
