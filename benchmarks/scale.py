@@ -8,8 +8,9 @@ arena S times larger in each direction (default 4: 8.8 m x 12 m) with W walls (d
 spacing (8,393 for S = 4). For each: the path matrix's construction (once per trial),
 the online loop with learning (kinematic point robot, compiled learner step, N
 actions; mask + move alone as its ceiling), a replay phase of B events on the path
-matrix those actions learned (tables included), and the bytes of the learner's and
-path matrix's arrays; the process's peak RSS last. Ratios: small / large (1 = flat).
+matrix those actions learned (its tables included; also timed alone), and the bytes
+of the learner's and path matrix's arrays; the process's peak RSS last. Ratios: small /
+large (1 = flat).
 CPU time of the process, as the other benchmarks.
 """
 
@@ -24,7 +25,7 @@ from online import mask_move_actions_per_second, online_actions_per_second
 
 from pcnav.config import Config, WorldConfig
 from pcnav.core.place_cells import PlaceCells
-from pcnav.core.replay import replay
+from pcnav.core.replay import replay, replay_tables
 from pcnav.core.strategies import new_path_matrix
 from pcnav.sim.worldgen import generate_world
 
@@ -46,8 +47,13 @@ def measure(cfg: Config, world, actions: int, budget: int) -> dict:
     path_matrix_seconds = time.process_time() - t0
     online, learned = online_actions_per_second(world, cfg, actions, True, cells)
     learner, path_matrix = learned["learner"], learned["path_matrix"]
+    t0 = time.process_time()
+    replay_tables(path_matrix, cells, world.goal, cfg.replay.threshold)
+    tables_seconds = time.process_time() - t0
+    t0 = time.process_time()
     stats = replay(path_matrix, cells, learner, world.goal, budget, cfg.replay, 1,
                    cfg.robot.step)
+    replay_seconds = time.process_time() - t0
     arrays = [learner.V, learner.Q, path_matrix.values, path_matrix.indices,
               path_matrix.indptr, path_matrix.inhibitor, path_matrix.rows, path_matrix._keys]
     return {"place_cells": len(cells), "walls": len(world.walls),
@@ -55,7 +61,9 @@ def measure(cfg: Config, world, actions: int, budget: int) -> dict:
             "path_matrix_seconds": path_matrix_seconds,
             "online_actions_per_s": online,
             "mask_move_actions_per_s": mask_move_actions_per_second(world, cfg, actions),
-            "replay_events_per_s": stats.events / stats.seconds,
+            "replay_events_per_s": stats.events / replay_seconds,
+            "replay_tables_seconds": tables_seconds,
+            "replay_mean_sequence_length": stats.mean_sequence_length,
             "learner_and_path_matrix_mb": sum(a.nbytes for a in arrays) / 2**20}
 
 
@@ -65,7 +73,7 @@ def main() -> None:
     parser.add_argument("--scale", type=int, default=4, help="arena side, times the paper's")
     parser.add_argument("--walls", type=int, default=None, help="walls (default 20 scale^2)")
     parser.add_argument("--actions", type=int, default=20_000, help="online actions")
-    parser.add_argument("--budget", type=int, default=4_000_000, help="replay events")
+    parser.add_argument("--budget", type=int, default=16_000_000, help="replay events")
     args = parser.parse_args()
     walls = 20 * args.scale ** 2 if args.walls is None else args.walls
     small_cfg, small_world = scaled(1, 20)

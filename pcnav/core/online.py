@@ -97,6 +97,15 @@ class CompiledStep:
         self.scratch = np.zeros(8 * width * width + 64)
         self.places = np.zeros(4 * width * width, dtype=np.int64)
         self.pointers = np.zeros(5, dtype=np.int64)
+        # the kernels' arguments that stay the same through the episode
+        self._act_arrays = (arith.ADDRESSES, learner.Q, self.counts, self.idx, self.p,
+                            self.count, self.momentum, self.flags, self.pi, self.scratch,
+                            self.pointers)
+        self._learn_arrays = (arith.ADDRESSES, *self.grid, learner.V, learner.Q,
+                              path_matrix.indptr, path_matrix.indices, path_matrix.inhibitor,
+                              path_matrix.values, self.idx, self.raw, self.p, self.count,
+                              self.pi, self.params, self.flags, self.scratch, self.places,
+                              self.pointers)
 
     def start(self, xy) -> None:
         """The episode starts at xy (2,) m."""
@@ -107,24 +116,18 @@ class CompiledStep:
     def act(self, rng: np.random.Generator, mask: np.ndarray, previous: int | None) -> int:
         """An action at the current state, free in mask (8,) bool; previous: the last action.
         Draws one ``rng.random()``, as ``rng.choice(8, p=pi)`` does."""
-        action = _act(arith.ADDRESSES, self.learner.Q, self.counts, self.idx, self.p, self.count,
-                      np.asarray(mask, dtype=np.bool_), rng.random(),
-                      -1 if previous is None else previous, self.momentum, self.flags, self.pi,
-                      self.scratch, self.pointers)
+        action = _act(np.asarray(mask, dtype=np.bool_), rng.random(),
+                      -1 if previous is None else previous, *self._act_arrays)
         if action < 0:
             raise ValueError("no free action: the policy is undefined")
         return action
 
     def learn(self, action: int, xy, reached: bool) -> None:
         """TD and path-matrix updates for ``action`` having led to xy (2,) m."""
-        pm = self.path_matrix
-        far = _learn(arith.ADDRESSES, *self.grid, np.asarray(xy, dtype=float), action,
-                     float(reached), reached, self.learner.V, self.learner.Q, pm.indptr,
-                     pm.indices, pm.inhibitor, pm.values, self.idx, self.raw, self.p, self.count,
-                     self.pi,
-                     self.params, self.flags, self.scratch, self.places, self.pointers)
+        far = _learn(np.asarray(xy, dtype=float), action, float(reached), reached,
+                     *self._learn_arrays)
         if far >= 0:
-            raise too_long_step(far, pm.n_cells, pm.max_step)
+            raise too_long_step(far, self.path_matrix.n_cells, self.path_matrix.max_step)
 
     @property
     def transition(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -193,7 +196,7 @@ def _masked_softmax(addresses, preferences, mask, out, scratch, pointers):
 
 
 @numba.njit(cache=True)
-def _act(addresses, Q, counts, idx, p, count, mask, u, previous, momentum, flags, pi, scratch,
+def _act(mask, u, previous, addresses, Q, counts, idx, p, count, momentum, flags, pi, scratch,
          pointers):
     """ReferenceStep.act: familiarity, policy, and Generator.choice with uniform u;
     -1 if no action is free."""
@@ -260,9 +263,9 @@ def _find(indptr, indices, i, j):
 
 
 @numba.njit(cache=True)
-def _learn(addresses, centres, radii, order, bin_ptr, grid, shape, xy, action, reward,
-           terminal, V, Q, indptr, indices, inhibitor, values, idx, raw, p, count, pi,
-           params, flags, scratch, places, pointers):
+def _learn(xy, action, reward, terminal, addresses, centres, radii, order, bin_ptr, grid, shape,
+           V, Q, indptr, indices, inhibitor, values, idx, raw, p, count, pi, params, flags,
+           scratch, places, pointers):
     """ReferenceStep.learn: activations at xy, TD(0) and path-matrix updates, then the
     state shifts (previous <- current <- next). Returns -1, or (path matrix unchanged) the
     first pair i * N + j farther apart than the path matrix allows."""

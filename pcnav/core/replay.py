@@ -37,6 +37,7 @@ import numpy as np
 
 from pcnav.config import ReplayConfig
 from pcnav.core.actor_critic import N_ACTIONS, ActorCritic
+from pcnav.core.alias import alias_tables
 from pcnav.core.kernels import (
     learn,
     learn_reference,
@@ -125,12 +126,7 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
     if len(c):
         row_max = np.repeat(np.maximum.reduceat(c, row_ptr[:-1][nonempty]), counts[nonempty])
     weights = np.exp(c - row_max)
-    keep = np.ones(len(c))
-    alias = np.arange(len(c), dtype=np.int64)
-    for i in np.flatnonzero(nonempty):
-        lo, hi = row_ptr[i], row_ptr[i + 1]
-        keep[lo:hi], alias[lo:hi] = _alias_table(weights[lo:hi])
-        alias[lo:hi] += lo
+    keep, alias = alias_tables(row_ptr, weights, np.flatnonzero(nonempty))
     d = cells.centres[targets] - cells.centres[rows]
     actions = (np.rint(np.arctan2(d[:, 1], d[:, 0]) / (np.pi / 4)).astype(np.int64)
                % N_ACTIONS)
