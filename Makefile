@@ -22,6 +22,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/replay.py
 	$(PY) benchmarks/replay_strategies.py
 	$(PY) benchmarks/sim.py
+	$(PY) benchmarks/online.py
+	$(PY) benchmarks/scale.py
 	$(PY) benchmarks/sweep.py
 
 lint: $(STAMP)
