@@ -1,13 +1,19 @@
-"""Writing output files whole or not at all."""
+"""Writing output files whole or not at all; ``tomllib`` on every Python pcnav runs on."""
 
 from __future__ import annotations
 
 import os
 import re
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib  # noqa: F401  (imported from here by config and world loading)
+else:  # Python 3.10: the same parser, as a package
+    import tomli as tomllib  # noqa: F401
 
 
 @contextmanager

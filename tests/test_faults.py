@@ -139,7 +139,7 @@ def test_a_reader_that_leaves_does_not_stop_the_command(tmp_path, command):
     assert "Error" not in shell.stderr, shell.stderr
     if command == "run":
         assert stored_trials(out / "results.sqlite") == 6
-        assert (out / "episodes.csv").is_file() and (out / "table1.md").is_file()
+        assert (out / "episodes.csv").is_file() and (out / "tiny.md").is_file()
 
 
 def test_a_folder_turned_read_only_mid_run_stops_cleanly_and_resumes(tmp_path, capsys,

@@ -72,13 +72,34 @@ def test_plot_world_composes_on_given_axes():
     assert (f2, a2) == (fig, ax) and a2.get_xlim()[0] < -1.1
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="needs ../shared/reference/scs")
+@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
 @pytest.mark.parametrize("maze", ["open", "M104", "M204"])
 def test_check_reproduces_the_authors_numbers(maze, capsys):
     assert main(["world", "check", str(REF / f"{maze}.xml"), "--robot", "point", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [s["min_actions"] for s in out["starts"]] == [32, 37, 23, 13]
     assert out["starts"][0]["xy"] == [1.0, -1.4]
+
+
+def test_check_and_plot_default_to_table_1s_robot_and_name_it(tmp_path, capsys):
+    from pcnav.config import load_config
+    from pcnav.experiment.trial import Session
+
+    repo = Path(__file__).resolve().parents[1]
+    world = str(repo / "worlds/M104.toml")
+    table1 = Session(load_config(repo / "experiments/table1.toml")).optimal_actions(world)
+    assert main(["world", "check", world, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "point"
+    assert [s["min_actions"] for s in out["starts"]] == table1  # episodes.csv's optimal_actions
+    assert main(["world", "check", world]) == 0
+    assert "robot point" in capsys.readouterr().out
+    assert main(["world", "plot", world, "--out", str(tmp_path / "w.png")]) == 0
+    assert capsys.readouterr().out.strip() == \
+        f"{tmp_path / 'w.png'}: M104, point robot, minimum actions " \
+        + ", ".join(map(str, table1))
+    assert main(["world", "check", world, "--robot", "body", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["robot"] == "body"
 
 
 def test_generate_new_options_record_their_command(tmp_path, capsys):

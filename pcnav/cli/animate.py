@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import integer, number, parse_budget
+from pcnav.cli.options import described, integer, number, parse_budget
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("animate", help="animate a stored trial's episodes as a GIF",
-                                   description=__doc__.splitlines()[0])
+                                   **described(__doc__))
     parser.add_argument("folder", metavar="DIR", help="results folder of 'pcnav run'")
     parser.add_argument("--trial", required=True, help="trial index (0-based, as stored)")
     parser.add_argument("--out", required=True, metavar="FILE.gif", help="GIF file to write")
@@ -28,11 +28,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--frames-per-episode", default="100", metavar="N",
                         help="frame cap per episode; longer episodes are subsampled "
                              "evenly (default 100)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=animate)
 
 
 def animate(args: argparse.Namespace) -> int:
-    from pcnav.experiment.store import open_stored_trial
+    from pcnav.experiment.results import open_stored_trial
     from pcnav.report.animation import TrialAnimation, animate_trial
 
     trial = integer("--trial", args.trial)
@@ -41,6 +42,6 @@ def animate(args: argparse.Namespace) -> int:
     budget = None if args.budget is None else parse_budget(args.budget)
     stored = open_stored_trial(args.folder, trial, world=args.world, budget=budget)
     frames = animate_trial(TrialAnimation.of(stored), args.out, fps=fps,
-                           frames_per_episode=cap)
+                           frames_per_episode=cap, progress=not args.no_progress)
     print(f"animation: {args.out} ({frames} frames, {frames / fps:.1f} s)")
     return 0

@@ -8,11 +8,12 @@ from __future__ import annotations
 import argparse
 
 from pcnav import bundled
+from pcnav.cli.options import described
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("list", help="list the bundled experiment configs and worlds",
-                                   description=__doc__.splitlines()[0])
+                                   **described(__doc__))
     parser.set_defaults(func=run)
 
 

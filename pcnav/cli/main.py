@@ -26,6 +26,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from pcnav import __version__
+from pcnav.cli.options import described
 from pcnav.errors import Interrupted, PcnavError, on_signal
 
 COMMANDS = (
@@ -39,12 +41,15 @@ COMMANDS = (
     "pcnav.cli.generalization",
     "pcnav.cli.compare",
     "pcnav.cli.listing",
+    "pcnav.cli.plot",
+    "pcnav.cli.export",
 )
 """Modules that each add one sub-command through ``register(subparsers)``."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pcnav", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="pcnav", **described(__doc__))
+    parser.add_argument("--version", action="version", version=f"pcnav {__version__}")
     parser.add_argument("--debug", action="store_true",
                         help="show the traceback of an internal error instead of one line")
     subparsers = parser.add_subparsers(dest="command", required=True)

@@ -1,4 +1,4 @@
-"""The maze generator (MODEL.md section 1): N walls at random, and evaluation suites.
+"""The maze generator (docs/model.md section 1): N walls at random, and evaluation suites.
 
 Walls are drawn one at a time, each with a uniformly random centre in the arena, a
 uniformly random orientation and a length (fixed, or uniform in a range); a wall closer
@@ -178,16 +178,17 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
                    progress: Callable[[int], None] | None = None) -> World:
     """A valid world of ``n_walls`` random walls, the same for the same seed.
 
-    cfg: arena, starts, goal and wall recipe (None: MODEL.md's); footprint: the robot
-    the world must be valid for (None: pcnav's body robot, which also makes it valid
-    for the point robot); wall_length: (shortest, longest) wall length in metres, drawn
-    uniformly per wall (None: ``cfg.wall_length`` for every wall); random_starts: when
-    > 0, that many starts drawn at random instead of ``cfg.starts``; random_goal: a goal
-    drawn at random instead of ``cfg.goal`` (drawn before the starts); min_distance:
-    the least distance between any two random points and between a random point and
-    the fixed goal or starts it must keep away from (m). Raises WorldError when no valid
-    layout turns up within ``max_layouts`` layouts, or at once when the request cannot
-    be met. ``progress(k)`` is called as layout k (1, 2, ...) is drawn.
+    cfg: arena, starts, goal and wall recipe (None: the paper's, docs/model.md section
+    1); footprint: the robot the world must be valid for (None: pcnav's body robot,
+    which also makes it valid for the point robot); wall_length: (shortest, longest)
+    wall length in metres, drawn uniformly per wall (None: ``cfg.wall_length`` for every
+    wall); random_starts: when > 0, that many starts drawn at random instead of
+    ``cfg.starts``; random_goal: a goal drawn at random instead of ``cfg.goal`` (drawn
+    before the starts); min_distance: the least distance between any two random points
+    and between a random point and the fixed goal or starts it must keep away from (m).
+    Raises WorldError when no valid layout turns up within ``max_layouts`` layouts, or
+    at once when the request cannot be met. ``progress(k)`` is called as layout k (1, 2,
+    ...) is drawn.
     """
     cfg = cfg or WorldConfig()
     footprint = footprint or Footprint.of(BODY)

@@ -1,4 +1,4 @@
-"""The path-matrix property (MODEL.md section 7, the paper's Fig. 4).
+"""The path-matrix property (docs/model.md section 7, the paper's Fig. 4).
 
 The robot walks two scripted paths in an open maze, each along the straight route
 from a start to the goal with one detour that begins and ends at the same point of
@@ -23,6 +23,7 @@ from pcnav.config import Config
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
+from pcnav.experiment.records import write_run_config
 from pcnav.files import atomic_path
 from pcnav.geometry import Footprint
 from pcnav.report.plots import new_axes, save_figure
@@ -157,14 +158,14 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
         raise ConfigError(f"detours.start: {world.name} has starts 1-{len(world.starts)}, "
                           f"not {cfg.detours.start}")
     cells = PlaceCells.for_world(cfg.place_cells, world)
-    results = run_detours(cfg, world, cells)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    fig = Figure(figsize=(4.4 * len(results), 6))
+    write_run_config(cfg, out)
+    results = run_detours(cfg, world, cells)
+    fig = Figure(figsize=(4.4 * len(results), 6), layout="constrained")
     FigureCanvasAgg(fig)
     for ax, result in zip(fig.subplots(1, len(results), squeeze=False)[0], results, strict=True):
         plot_detour(result, cells, world, fig=fig, ax=ax)
     fig.suptitle("Strongest outgoing connection of each place cell after one scripted path")
-    fig.tight_layout()
     save_figure(fig, out / "figures" / "detours.png", dpi=120)
     with atomic_path(out / "detours.md") as tmp:
         tmp.write_text(f"# Path-matrix property on {world.name} (Fig. 4)\n\n"
