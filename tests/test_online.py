@@ -1,6 +1,8 @@
 """The compiled online step (pcnav.core.online) against its numpy reference: whole
 episodes with the same actions and bit-identical V, Q, path matrix and familiarity."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from sweep_helpers import stored_tiny_run, without_seconds
@@ -19,6 +21,14 @@ from pcnav.sim.worldgen import generate_world
 
 pytestmark = pytest.mark.skipif(not numpy_arithmetic.available(),
                                 reason="numpy's exp, arctan and BLAS not reachable from numba")
+
+
+def test_the_compiled_step_knows_every_learning_key():
+    """A new [learning] key changes the online step: mirror it in CompiledStep (and add a
+    case below), then here."""
+    known = {"gamma", "alpha_v", "alpha_q", "actor_rule", "momentum", "momentum_same",
+             "momentum_adjacent", "momentum_other", "familiarity", "inhibitor"}
+    assert {f.name for f in dataclasses.fields(LearningConfig)} == known
 
 
 def test_numpy_arithmetic_reproduces_numpy():
