@@ -42,6 +42,9 @@ COLUMNS = ("rule", "budget", "clutter", "walls", "wall_length", "worlds", "episo
 FLOOR = 0.02
 """The figure's lowest extra step ratio (a log axis has no 0)."""
 
+TICKS = (0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
+"""The labelled ticks of the figure's log axis."""
+
 ALL = "all"
 """The clutter label of the rows pooled over the whole suite."""
 
@@ -101,7 +104,9 @@ def generalization_rows(cfg: Config, out_dir: str | Path, rules: list[str]) -> l
             later = [r for r in store.episode_rows() if r["episode"] >= 2]
         for budget, group in sorted(group_rows(later, lambda r: r["budget"]).items()):
             by_class = group_rows(group, lambda r: classes.get(r["world"]))
-            for key in sorted(k for k in by_class if k is not None):
+            # Classes by wall length, then wall count: the open arena first.
+            for key in sorted((k for k in by_class if k is not None),
+                              key=lambda k: (k[1], k[0])):
                 rows.append(_summary(rule, budget, clutter_label(*key), key, by_class[key]))
             rows.append(_summary(rule, budget, ALL, (None, None),
                                  [r for r in group if r["world"] in classes]))
@@ -158,7 +163,10 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
         axes[1].bar(x, [100 * r["capped_share"] for r in line.values()], width=width,
                     color=f"C{k}", label=name)
     axes[0].set_yscale("log")
+    axes[0].yaxis.set_major_locator(ticker.FixedLocator(TICKS))
     axes[0].yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axes[0].yaxis.set_minor_formatter(ticker.NullFormatter())
+    axes[1].set_ylim(0, max([1.0] + [100 * r["capped_share"] * 1.15 for r in replayed]))
     axes[0].axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
     axes[0].set_ylabel("extra step ratio, episodes 2-4 (median, IQR; log)")
     axes[1].set_ylabel("episodes 2-4 capped (%)")
