@@ -160,3 +160,16 @@ def test_ten_thousand_valid_walls_are_refused_at_once_with_the_limit(tmp_path, c
                      'starts = [[-49.5, -49.5]]\nwalls = [' + ", ".join(walls) + "]\n")
     refused(capsys, ["world", "check", str(world)], f"10000 interior walls, more than the "
             f"{MAX_WALLS} pcnav plans over")
+
+
+def test_a_bug_is_one_line_too_and_its_traceback_is_behind_debug(tmp_path, capsys,
+                                                                 monkeypatch):
+    def bug(cfg, out, **kwargs):
+        return 1 / 0
+
+    monkeypatch.setattr("pcnav.experiment.sweep.run_sweep", bug)
+    config = write_tiny_experiment(tmp_path)
+    refused(capsys, ["run", str(config), "--out", str(tmp_path / "out")],
+            "internal error: ZeroDivisionError: division by zero (pcnav --debug shows where)")
+    with pytest.raises(ZeroDivisionError):
+        main(["--debug", "run", str(config), "--out", str(tmp_path / "out")])
