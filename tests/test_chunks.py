@@ -62,3 +62,21 @@ def test_experience_replay_in_chunks():
     acs = learners(50, len(SIZES))
     same([(ac, experience_replay(buffer, ac, 5000, seed=4, bound=0.05, chunk=size))
           for ac, size in zip(acs, SIZES, strict=True)])
+
+
+@pytest.mark.parametrize("transition", ["centres", "one-step"])
+def test_path_matrix_replay_in_chunks_is_the_reference_stream(random_walk, transition):
+    from pcnav.config import ReplayConfig
+    from pcnav.core.replay import replay, replay_reference
+
+    cells, matrix, goal = random_walk
+    cfg = ReplayConfig(transition=transition, actor_bound=0.05, max_sequence_events=30)
+    acs = learners(len(cells), len(SIZES) + 1)
+    runs = [(ac, replay(matrix, cells, ac, goal, 20_000, cfg, seed=5, step=0.08, chunk=size))
+            for ac, size in zip(acs, SIZES, strict=False)]
+    runs.append((acs[-1], replay_reference(matrix, cells, acs[-1], goal, 20_000, cfg, seed=5,
+                                           step=0.08)))
+    same(runs)
+    assert all(stats.events == 20_000 and stats.ends == runs[0][1].ends
+               and stats.sequences == runs[0][1].sequences for _, stats in runs)
+    assert runs[0][1].sequences > 500  # chunks of 1 event: one call per sequence

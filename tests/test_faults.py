@@ -49,7 +49,8 @@ def run_quiet(config, out, *flags):
 
 
 @pytest.mark.parametrize("how", ["SIGINT to the group (Ctrl-C)", "SIGTERM to the group",
-                                 "SIGTERM to pcnav"])
+                                 "SIGTERM to pcnav", "SIGINT, one worker (the replay in pcnav)",
+                                 "SIGTERM to pcnav, one worker"])
 def test_a_signal_stops_a_huge_replay_at_once_and_the_folder_resumes(tmp_path, how):
     config = write_tiny_experiment(tmp_path)
     out = tmp_path / "out"
@@ -63,7 +64,7 @@ def test_a_signal_stops_a_huge_replay_at_once_and_the_folder_resumes(tmp_path, h
     family = [parent, *parent.children(recursive=True)]
     signum = signal.SIGINT if "SIGINT" in how else signal.SIGTERM
     sent = time.monotonic()
-    if "group" in how:
+    if "group" in how or "SIGINT" in how:
         os.killpg(process.pid, signum)
     else:
         process.send_signal(signum)

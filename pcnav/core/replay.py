@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from typing import NamedTuple
 
 import numba
@@ -183,14 +184,15 @@ def _alias_table(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
                    startable, next_ptr, next_idx, next_p, next_row, to_centres, V, Q, gamma,
-                   alpha_v, alpha_q, policy_gradient, bound, budget, max_length, state, ends):
-    """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
+                   alpha_v, alpha_q, policy_gradient, bound, budget, max_length, state, ends,
+                   events, sequences, stop):
+    """The event loop from ``events`` events and ``sequences`` sequences done, until the
+    first sequence that ends at or after ``stop`` (<= budget) events; updates V, Q,
+    state and ends (5,) in place; returns (events, sequences)."""
     n_start = startable.shape[0]
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
     pi = np.empty(8)
-    events = 0
-    sequences = 0
-    while events < budget:
+    while events < stop:
         k = int(next_uniform(state) * n_start)
         i = startable[min(k, n_start - 1)]
         in_sequence[i] = sequences
@@ -257,14 +259,22 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
     return events, sequences
 
 
+CHUNK_EVENTS = 1 << 22
+"""Events per kernel call (~0.15 s): a signal stops a replay phase between two calls
+(:mod:`pcnav.core.chunks`)."""
+
+
 def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic, goal,
-           budget: int, cfg: ReplayConfig, seed: int, step: float | None = None) -> ReplayStats:
+           budget: int, cfg: ReplayConfig, seed: int, step: float | None = None,
+           chunk: int = CHUNK_EVENTS) -> ReplayStats:
     """Perform ``budget`` replay events (numba kernel); updates actor_critic.V/Q in place.
 
     goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``. step: the
-    robot's step (m), used (and required) when cfg.transition is 'one-step'.
+    robot's step (m), used (and required) when cfg.transition is 'one-step'. The kernel
+    runs about ``chunk`` events at a time (the same events; see :func:`_kernel_events`).
     """
-    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, _kernel_events)
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
+                partial(_kernel_events, chunk=chunk))
 
 
 def replay_reference(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic,
@@ -304,12 +314,19 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
 
 
 def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
-                   ends):
+                   ends, chunk):
+    """The kernel in chunks: each call ends at the first sequence end after ``chunk``
+    more events, so no sequence is cut in two and only the PRNG state and the counters
+    carry over (a sequence never revisits a cell: it overshoots by fewer events than
+    there are cells)."""
     lc = ac.cfg
     to_centres = tables.next_ptr is tables.act_ptr  # see replay_tables
-    events, sequences = _replay_kernel(
-        *tables, to_centres, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-        lc.actor_rule == "policy-gradient", bound, budget, max_length, state, ends)
+    events = sequences = 0
+    while events < budget:
+        events, sequences = _replay_kernel(
+            *tables, to_centres, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v),
+            float(lc.alpha_q), lc.actor_rule == "policy-gradient", bound, budget, max_length,
+            state, ends, events, sequences, min(budget, events + chunk))
     return int(events), int(sequences)
 
 
