@@ -1,7 +1,9 @@
-"""A random policy that respects the action mask in pcnav/MazeNav-v0 (trains nothing)."""
+"""A random policy that respects the action mask in pcnav/MazeNav-v0 (trains nothing).
+
+Runs from any folder: the world is the bundled M104."""
 import gymnasium as gym
 
-import pcnav.envs  # noqa: F401  (registers pcnav/MazeNav-v0)
+import pcnav  # noqa: F401  (registers pcnav/MazeNav-v0)
 from pcnav.bundled import world_file
 
 env = gym.make("pcnav/MazeNav-v0", world=world_file("M104"))  # the bundled worlds/M104.toml

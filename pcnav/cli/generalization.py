@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import add_variant_sweep_options, run_variant_sweep_command
+from pcnav.cli.options import add_variant_sweep_options, described, run_variant_sweep_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "generalization", help="run a world suite under each replay rule, per clutter class",
-        description=__doc__.splitlines()[0])
+        **described(__doc__))
     parser.add_argument("config", help="generalization config (TOML), e.g. "
                         "experiments/generalization.toml")
     parser.add_argument("--rule", action="append", metavar="R",

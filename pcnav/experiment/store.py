@@ -28,14 +28,13 @@ import hashlib
 import io
 import json
 import sqlite3
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pcnav.config import Config, from_dict
+from pcnav.config import Config
 from pcnav.errors import PcnavError
 from pcnav.experiment.identity import (
     first_difference,
@@ -44,7 +43,6 @@ from pcnav.experiment.identity import (
     world_fingerprint,
 )
 from pcnav.experiment.records import EPISODE_COLUMNS, EpisodeRecord, TrialResult
-from pcnav.experiment.trial import Session
 from pcnav.report.tables import format_budget
 
 SCHEMA_VERSION = 1
@@ -119,13 +117,17 @@ def _json_default(value: Any) -> Any:
 class ResultStore:
     """A results.sqlite file. Open it with :meth:`open`; use as a context manager."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, *, readonly: bool = False):
         self.path = Path(path)
         self._verified: set[tuple[str, int, int]] = set()
+        if readonly and not self.path.is_file():
+            raise ResultsMismatchError(f"{path}: no such results database")
         existed = self.path.exists()
+        # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
+        # Read-only: opened as an SQLite URI with mode=ro, so it never creates a file.
+        target = f"{self.path.resolve().as_uri()}?mode=ro" if readonly else self.path
         try:
-            # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
-            self._db = sqlite3.connect(self.path, isolation_level=None)
+            self._db = sqlite3.connect(target, isolation_level=None, uri=readonly)
         except sqlite3.Error as err:
             raise PcnavError(f"{path}: cannot open ({err})") from None
         try:
@@ -133,12 +135,24 @@ class ResultStore:
                 check = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
                 if check != "ok":
                     raise sqlite3.DatabaseError(check)
-            self._db.execute("PRAGMA synchronous = FULL")
-            self._db.executescript(_SCHEMA)
+            if readonly:
+                if self._meta("identity") is None:
+                    raise sqlite3.DatabaseError("no sweep identity")
+                if not self._db.execute("SELECT 1 FROM sqlite_master WHERE name = "
+                                        "'checksums'").fetchone():
+                    self._verified = self.stored_keys()  # stored before checksums: none to check
+            else:
+                self._db.execute("PRAGMA synchronous = FULL")
+                self._db.executescript(_SCHEMA)
         except sqlite3.Error as err:
             self._db.close()
             raise ResultsMismatchError(f"{path}: not a results database, or a damaged one "
                                        f"({err})") from None
+
+    @classmethod
+    def read(cls, path: str | Path) -> ResultStore:
+        """Open an existing store for reading; refuse a path that is not one."""
+        return cls(path, readonly=True)
 
     @classmethod
     def open(cls, path: str | Path, config: dict[str, Any]) -> ResultStore:
@@ -283,6 +297,19 @@ class ResultStore:
             rows.append(row)
         return rows
 
+    def episode_records(self, key: tuple[str, int, int] | None = None) -> Iterator[EpisodeRecord]:
+        """Every stored episode with its trajectories, ordered by world, budget, trial,
+        episode; only those of the trial ``key`` (world, budget, trial) when given."""
+        where, args = ("WHERE world = ? AND budget = ? AND trial = ? ", key) if key else ("", ())
+        self.verify([key] if key else self.stored_keys())
+        for values in self._db.execute(
+                f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "
+                f"{where}ORDER BY world, budget, trial, episode", args):
+            row = dict(zip(EPISODE_COLUMNS, values[:-2], strict=True))
+            row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
+            yield EpisodeRecord(**row, true_xy=_from_blob(values[-2]),
+                                odometry_xy=_from_blob(values[-1]))
+
     def load_trial(self, world: str, budget: int, trial: int) -> TrialResult:
         """One stored trial as a ``TrialResult`` (trajectories and snapshot included)."""
         key = (world, int(budget), int(trial))
@@ -292,14 +319,7 @@ class ResultStore:
         if head is None:
             raise KeyError(key)
         self.verify([key])
-        episodes = []
-        for values in self._db.execute(
-                f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "
-                "WHERE world = ? AND budget = ? AND trial = ? ORDER BY episode", key):
-            row = dict(zip(EPISODE_COLUMNS, values[:-2], strict=True))
-            row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
-            episodes.append(EpisodeRecord(**row, true_xy=_from_blob(values[-2]),
-                                          odometry_xy=_from_blob(values[-1])))
+        episodes = list(self.episode_records(key))
         replays = [json.loads(s) for (s,) in self._db.execute(
             "SELECT stats FROM replays WHERE world = ? AND budget = ? AND trial = ? "
             "ORDER BY phase", key)]
@@ -317,74 +337,3 @@ class ResultStore:
         if row is None:
             raise KeyError((world, budget, trial))
         return json.loads(row[0])
-
-
-class StoredTrialError(PcnavError):
-    """A results folder, world, budget or trial that is not stored, or whose world file
-    is gone."""
-
-
-@dataclass
-class StoredTrial:
-    """A trial read back from a results folder, with the session it ran in rebuilt from
-    its own stored config (same worlds, place cells and simulator settings)."""
-
-    result: TrialResult
-    config: Config
-    session: Session
-    world_path: str
-
-    @property
-    def world(self):
-        return self.session.world(self.world_path)
-
-    @property
-    def cells(self):
-        return self.session.cells(self.world_path)
-
-
-def _choose(label: str, flag: str, wanted, available: list):
-    if wanted is None:
-        if len(available) != 1:
-            raise StoredTrialError(f"the results hold {len(available)} {label}s "
-                                   f"({', '.join(map(str, available))}): choose one with {flag}")
-        return available[0]
-    if wanted not in available:
-        raise StoredTrialError(f"{flag} {wanted}: no such {label} in the results "
-                               f"(stored: {', '.join(map(str, available))})")
-    return wanted
-
-
-def open_stored_trial(folder: str | Path, trial: int, world: str | None = None,
-                      budget: int | None = None) -> StoredTrial:
-    """Read one trial of ``folder/results.sqlite`` (written by ``pcnav run``) and rebuild
-    its session from the config it ran under.
-
-    ``world``/``budget`` may be omitted when the folder holds only one. Raises
-    StoredTrialError (one line) for a missing folder or store, an unknown world, budget
-    or trial, or a world file that is not there any more.
-    """
-    folder = Path(folder)
-    store_path = folder / "results.sqlite"
-    if not folder.is_dir():
-        raise StoredTrialError(f"{folder}: no such results folder")
-    if not store_path.is_file():
-        raise StoredTrialError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
-    with ResultStore(store_path) as store:
-        keys = store.stored_keys()
-        if not keys:
-            raise StoredTrialError(f"{store_path}: holds no trials yet")
-        name = _choose("world", "--world", world, sorted({w for w, _, _ in keys}))
-        rb = _choose("budget", "--budget", budget, sorted({b for w, b, _ in keys if w == name}))
-        trials = sorted(t for w, b, t in keys if (w, b) == (name, rb))
-        if trial not in trials:
-            raise StoredTrialError(f"--trial {trial}: no such trial of {name} "
-                                   f"RB={format_budget(rb)} (stored: {trials[0]}-{trials[-1]})")
-        result = store.load_trial(name, rb, trial)
-        cfg = from_dict(store.trial_config(name, rb, trial), f"{store_path} trial config")
-    session = Session(cfg)
-    for path in cfg.protocol.worlds:
-        if Path(path).is_file() and session.world(path).name == name:
-            return StoredTrial(result, cfg, session, path)
-    raise StoredTrialError(f"world {name}: none of the trial's world files is there any more "
-                           f"({', '.join(cfg.protocol.worlds)})")

@@ -1,4 +1,4 @@
-"""Worlds: arena, wall segments, starts and goal (MODEL.md section 1)."""
+"""Worlds: arena, wall segments, starts and goal (docs/model.md section 1)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import math
 import os
 import re
 import reprlib
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ import numpy as np
 
 from pcnav.config import RobotConfig, WorldConfig
 from pcnav.errors import WorldError
-from pcnav.files import atomic_path
+from pcnav.files import atomic_path, tomllib
 from pcnav.geometry import Footprint, wall_distances, wall_edges
 from pcnav.sim.planner import SearchLimitError, min_actions
 
