@@ -336,4 +336,5 @@ class ResultStore:
                                "AND trial = ?", (world, int(budget), int(trial))).fetchone()
         if row is None:
             raise KeyError((world, budget, trial))
+        self.verify([(world, int(budget), int(trial))])
         return json.loads(row[0])
