@@ -89,7 +89,7 @@ def test_a_signal_stops_a_huge_replay_at_once_and_the_folder_resumes(tmp_path, h
 
 def test_sigterm_mid_sweep_resumes_to_the_results_of_an_uninterrupted_sweep(tmp_path):
     config = write_tiny_experiment(tmp_path)
-    trials = ("--trials", "10")
+    trials = ("--trials", "10", "--budget", "0", "--budget", "1e6")  # outlives a commit
     uninterrupted, stopped = tmp_path / "uninterrupted", tmp_path / "stopped"
     assert run_quiet(config, uninterrupted, "--workers", "1", *trials) == 0
     process = pcnav("run", config, "--out", stopped, "--workers", "2", "--no-progress",

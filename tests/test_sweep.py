@@ -59,7 +59,8 @@ def test_two_workers_and_dask_give_the_same_episodes(reference, tmp_path):
 
 def test_a_sweep_killed_with_sigkill_resumes_to_the_same_results(reference, tmp_path):
     config, _ = reference
-    trials = ["--trials", "12"]  # 24 trials: the sweep outlives its first commit
+    # 24 trials, each with 3 x 1e6 replay events: the sweep outlives its first commit.
+    trials = ["--trials", "12", "--budget", "0", "--budget", "1e6"]
     uninterrupted, killed = tmp_path / "uninterrupted", tmp_path / "killed"
     assert _run(config, uninterrupted, "--workers", "1", *trials) == 0
     database = killed / "results.sqlite"
