@@ -103,6 +103,10 @@ class ReplayConfig:
     actor_bound: float = param(
         0.0, "replay clips the actor weights it changes to [-b, b] (bounded preferences); "
         "0: unbounded (MODEL.md)", min=0.0)
+    free_actions: bool = param(
+        False, "'path-matrix' (and its variants): an event whose action the robot could not "
+        "take at the replayed state (blocked at the cell's centre by the robot's own mask) "
+        "teaches the critic only, not the actor; false: every action (MODEL.md)")
     buffer_size: int = param(100_000, "'experience': online transitions kept (oldest dropped)",
                              min=1)
     priority_threshold: float = param(

@@ -1,4 +1,5 @@
-"""Familiarity ([learning] familiarity): the remedy for robots locked in place after replay.
+"""The remedy for robots locked in place after replay: [learning] familiarity (and
+[replay] free_actions, the mask replay teaches the actor by).
 
 The lock: two positions one step apart whose preferred free actions lead to each other.
 Replay leaves preference gaps far larger than online learning can undo in one episode,
@@ -89,13 +90,14 @@ def sessions(tmp_path_factory):
     config = write_tiny_experiment(tmp_path_factory.mktemp("tiny"))
     paper = Session(load_config(config, ["protocol.max_actions=300"]))
     remedy = Session(load_config(config, ["protocol.max_actions=300",
-                                          "learning.familiarity=true"]))
+                                          "learning.familiarity=true",
+                                          "replay.free_actions=true"]))
     yield paper, remedy, paper.cfg.protocol.worlds[0]
     paper.close()
     remedy.close()
 
 
-def test_familiarity_acts_only_once_replay_has_taught_the_actor(sessions):
+def test_the_remedy_acts_only_once_replay_has_taught_the_actor(sessions):
     paper, remedy, world = sessions
     for trial in range(3):  # RB = 0: the paper's model, draw for draw
         a, b = paper.run_trial(world, 0, trial), remedy.run_trial(world, 0, trial)
@@ -108,3 +110,19 @@ def test_familiarity_acts_only_once_replay_has_taught_the_actor(sessions):
         changed |= any(x.actions != y.actions for x, y in zip(a.episodes[1:], b.episodes[1:],
                                                                strict=True))
     assert changed  # and the episodes after replay do use it
+
+
+def test_free_actions_are_the_robots_own_mask_at_each_centre(sessions):
+    paper, _, world = sessions
+    free = paper.free_actions(world)
+    cells = paper.cells(world)
+    assert free.shape == (len(cells), 8) and free.dtype == bool
+    sim = paper.simulator(world)
+    inside = np.flatnonzero((np.abs(cells.centres) < 0.45).all(axis=1))  # not on the boundary
+    for i in inside:
+        sim.reset(cells.centres[i])
+        np.testing.assert_array_equal(free[i], sim.action_mask())
+    # tiny.toml's wall runs from (-0.2, -0.1) to (0.2, -0.1): just above it, south is blocked
+    above = np.flatnonzero((np.abs(cells.centres[:, 0]) < 0.15)
+                           & (cells.centres[:, 1] > -0.1) & (cells.centres[:, 1] < -0.02))
+    assert len(above) and not free[above, SOUTH].any()

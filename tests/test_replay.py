@@ -197,14 +197,16 @@ def random_walk():
 
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])
-def test_kernel_equals_reference_exactly(random_walk, rule):
+@pytest.mark.parametrize("masked", [False, True])
+def test_kernel_equals_reference_exactly(random_walk, rule, masked):
     cells, matrix, goal = random_walk
     learning = LearningConfig(actor_rule=rule)
+    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
     results = []
     for fn in (replay, replay_reference):
         ac = ActorCritic(len(cells), learning)
         ac.V[:] = np.linspace(0, 0.5, len(cells))  # so that learning happens from the start
-        stats = fn(matrix, cells, ac, goal, 20_000, ReplayConfig(), 9)
+        stats = fn(matrix, cells, ac, goal, 20_000, ReplayConfig(), 9, free=free)
         results.append((ac, stats))
     (ka, ks), (ra, rs) = results
     assert ks.events == rs.events == 20_000
@@ -234,3 +236,25 @@ def test_replay_event_uses_the_online_update(rule):
         online.update(*s, 0, float(terminal), *s_next, terminal=terminal)
         np.testing.assert_allclose(replayed.V, online.V, rtol=0, atol=1e-14)
         np.testing.assert_allclose(replayed.Q, online.Q, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("rule", ["td", "policy-gradient"])
+def test_an_action_blocked_at_the_replayed_centre_teaches_the_critic_only(rule):
+    # The one replayable pair 0 -> 1 heads east (action 0): blocked, V learns and Q does not.
+    cells = PlaceCells([[0.0, 0.0], [0.1, 0.0]], [0.16, 0.16], 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)))
+    matrix.update_along(cells, np.linspace([0.0, 0.0], [0.1, 0.0], 3))
+    learning = LearningConfig(actor_rule=rule)
+    east_blocked = np.ones((2, 8), dtype=bool)
+    east_blocked[0, 0] = False
+    taught = {}
+    for name, free in (("all", None), ("open", np.ones((2, 8), dtype=bool)),
+                       ("blocked", east_blocked)):
+        ac = ActorCritic(2, learning)
+        ac.V[:] = [0.2, 0.7]
+        replay(matrix, cells, ac, FAR, 1, ReplayConfig(), seed=0, free=free)
+        taught[name] = ac
+    assert np.array_equal(taught["open"].Q, taught["all"].Q)
+    assert taught["all"].Q[:, 0].min() > 0  # delta > 0: the step east is reinforced ...
+    assert not taught["blocked"].Q.any()  # ... unless it is blocked there
+    np.testing.assert_array_equal(taught["blocked"].V, taught["all"].V)

@@ -182,9 +182,13 @@ def _alias_table(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- numba kernel
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
-                   startable, next_ptr, next_idx, next_p, next_row, to_centres, V, Q, gamma,
-                   alpha_v, alpha_q, policy_gradient, bound, budget, max_length, state, ends):
-    """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences)."""
+                   startable, next_ptr, next_idx, next_p, next_row, to_centres, free, V, Q,
+                   gamma, alpha_v, alpha_q, policy_gradient, bound, budget, max_length, state,
+                   ends):
+    """The event loop; updates V, Q, state and ends (5,) in place; returns (events, sequences).
+
+    free (N, 8) bool: an event whose action is blocked at its cell's centre teaches the
+    critic only (the actor's rate is 0 for it)."""
     n_start = startable.shape[0]
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
     pi = np.empty(8)
@@ -229,12 +233,13 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
                     for n in range(next_ptr[r], next_ptr[r + 1]):
                         v_next += next_p[n] * V[next_idx[n]]
                 delta = gamma * v_next - v_s
+            a = actions[m]
+            alpha_a = alpha_q if free[i, a] else 0.0
             if policy_gradient or bound > 0.0:
-                learn(V, Q, s0, s1, act_idx, act_p, actions[m], delta, alpha_v, alpha_q,
+                learn(V, Q, s0, s1, act_idx, act_p, a, delta, alpha_v, alpha_a,
                       policy_gradient, bound, pi)
             else:
-                a = actions[m]
-                g = alpha_q * delta
+                g = alpha_a * delta
                 for n in range(s0, s1):
                     Q[act_idx[n], a] += g * act_p[n]
                 g = alpha_v * delta
@@ -258,20 +263,25 @@ def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, a
 
 
 def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic, goal,
-           budget: int, cfg: ReplayConfig, seed: int, step: float | None = None) -> ReplayStats:
+           budget: int, cfg: ReplayConfig, seed: int, step: float | None = None,
+           free: np.ndarray | None = None) -> ReplayStats:
     """Perform ``budget`` replay events (numba kernel); updates actor_critic.V/Q in place.
 
     goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``. step: the
-    robot's step (m), used (and required) when cfg.transition is 'one-step'.
+    robot's step (m), used (and required) when cfg.transition is 'one-step'. free:
+    (N, 8) bool, the actions free at each cell's centre by the robot's own mask; an
+    event whose action is blocked there teaches the critic only (None: every action is
+    taught, MODEL.md).
     """
-    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, _kernel_events)
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
+                _kernel_events)
 
 
 def replay_reference(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic,
                      goal, budget: int, cfg: ReplayConfig, seed: int,
-                     step: float | None = None) -> ReplayStats:
+                     step: float | None = None, free: np.ndarray | None = None) -> ReplayStats:
     """The same events as :func:`replay` in plain Python (slow; for tests and benchmarks)."""
-    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
+    return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
                 _reference_events)
 
 
@@ -284,7 +294,7 @@ def transition_step(cfg: ReplayConfig, step: float | None) -> float | None:
     return float(step)
 
 
-def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
+def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
          events_fn) -> ReplayStats:
     start = time.perf_counter()
     stats = ReplayStats()
@@ -294,32 +304,35 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
                                transition_step(cfg, step))
         if len(tables.startable):
             ends = np.zeros(len(END_RULES), dtype=np.int64)
+            if free is None:
+                free = np.ones((path_matrix.n_cells, N_ACTIONS), dtype=np.bool_)
             stats.events, stats.sequences = events_fn(
-                tables, actor_critic, int(budget), int(cfg.max_sequence_events),
-                float(cfg.actor_bound), state, ends)
+                tables, actor_critic, np.asarray(free, dtype=np.bool_), int(budget),
+                int(cfg.max_sequence_events), float(cfg.actor_bound), state, ends)
             stats.ends = dict(zip(END_RULES, (int(e) for e in ends), strict=True))
             stats.mean_sequence_length = stats.events / stats.sequences
     stats.seconds = time.perf_counter() - start
     return stats
 
 
-def _kernel_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
-                   ends):
+def _kernel_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
+                   state, ends):
     lc = ac.cfg
     to_centres = tables.next_ptr is tables.act_ptr  # see replay_tables
     events, sequences = _replay_kernel(
-        *tables, to_centres, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-        lc.actor_rule == "policy-gradient", bound, budget, max_length, state, ends)
+        *tables, to_centres, free, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v),
+        float(lc.alpha_q), lc.actor_rule == "policy-gradient", bound, budget, max_length, state,
+        ends)
     return int(events), int(sequences)
 
 
 # ------------------------------------------------------ plain-Python reference
-def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length, bound, state,
-                      ends):
+def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
+                      state, ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
     (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
      startable, next_ptr, next_idx, next_p, next_row) = (t.tolist() for t in tables)
-    V, Q = ac.V.tolist(), ac.Q.tolist()
+    V, Q, free = ac.V.tolist(), ac.Q.tolist(), free.tolist()
     lc = ac.cfg
     gamma, alpha_v, alpha_q = float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q)
     policy_gradient = lc.actor_rule == "policy-gradient"
@@ -352,8 +365,9 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, budget, max_length,
             else:
                 delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p,
                                                       next_row[m]) - v_s
-            learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, actions[m], delta,
-                            alpha_v, alpha_q, policy_gradient, bound)
+            a = actions[m]
+            learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, a, delta,
+                            alpha_v, alpha_q if free[i][a] else 0.0, policy_gradient, bound)
             events += 1
             length += 1
             in_sequence[j] = sequences

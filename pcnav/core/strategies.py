@@ -70,7 +70,7 @@ def new_experience_buffer(cfg: ReplayConfig) -> ExperienceBuffer | None:
 
 def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: ExperienceBuffer | None,
                cells: PlaceCells, actor_critic: ActorCritic, goal, budget: int, seed: int,
-               step: float) -> ReplayStats:
+               step: float, free: np.ndarray | None = None) -> ReplayStats:
     """One replay phase of ``budget`` events with ``cfg.strategy``; updates V/Q in place.
 
     goal: (2,) metres; seed: the phase's explicit seed (>= 0); step: the robot's step
@@ -92,4 +92,5 @@ def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: Experienc
                                     cfg.actor_bound)
     if strategy == "max-connection":
         path_matrix = path_matrix.strongest_only()
-    return replay(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step)
+    return replay(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
+                  free if cfg.free_actions else None)

@@ -25,7 +25,7 @@ from pcnav.core.replay import ReplayStats
 from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
 from pcnav.experiment.records import EpisodeRecord, TrialResult
 from pcnav.geometry import Footprint
-from pcnav.sim.planner import optimal_path
+from pcnav.sim.planner import Lattice, optimal_path
 from pcnav.sim.simulator import Simulator
 from pcnav.sim.world import World, load_world
 
@@ -63,6 +63,7 @@ class Session:
         self._cells: dict[str, PlaceCells] = {}
         self._optimal: dict[str, list[np.ndarray]] = {}
         self._simulators: dict[str, Simulator] = {}
+        self._free: dict[str, np.ndarray] = {}
 
     def world(self, path: str) -> World:
         if path not in self._worlds:
@@ -87,6 +88,13 @@ class Session:
     def optimal_actions(self, path: str) -> list[int]:
         """Minimum actions M from each start."""
         return [len(p) - 1 for p in self.optimal_paths(path)]
+
+    def free_actions(self, path: str) -> np.ndarray:
+        """(N, 8) bool: the actions free at each place cell's centre, by the mask's rule."""
+        if path not in self._free:
+            lattice = Lattice(self.world(path), self.footprint, self.cfg.robot.step)
+            self._free[path] = lattice.masks(self.cells(path).centres)
+        return self._free[path]
 
     def simulator(self, path: str) -> Simulator:
         if path not in self._simulators:
@@ -155,6 +163,7 @@ class TrialRun:
         self.path_matrix = new_path_matrix(self.cells, self.world, self.cfg)
         self.experience = new_experience_buffer(self.cfg.replay)
         self.familiar = False  # the policy uses Familiarity once replay has taught the actor
+        self.free = session.free_actions(world_path) if self.cfg.replay.free_actions else None
 
     def episode(self, k: int) -> dict:
         """Online episode k (0-based) from start k + 1; returns :func:`run_episode`'s fields."""
@@ -167,7 +176,8 @@ class TrialRun:
         """One replay phase of the trial's budget (its seed drawn from the trial's stream)."""
         stats = run_replay(self.cfg.replay, self.path_matrix, self.experience, self.cells,
                            self.learner, self.world.goal, self.budget,
-                           seed=int(self.rng.integers(2**63)), step=self.cfg.robot.step)
+                           seed=int(self.rng.integers(2**63)), step=self.cfg.robot.step,
+                           free=self.free)
         self.familiar = self.cfg.learning.familiarity and (self.familiar or stats.events > 0)
         return stats
 

@@ -62,6 +62,12 @@ class Lattice:
         free = free_distances(xy, self.edges, self.footprint, self.max_range)
         return action_mask(free, self.step, self.footprint.clearance)
 
+    def masks(self, points: np.ndarray) -> np.ndarray:
+        """(M, 8) bool: :meth:`mask` at each of the points (M, 2) m, e.g. the place cells'
+        centres (the actions replay may teach, ``[replay] free_actions``)."""
+        return np.array([self.mask(xy) for xy in np.asarray(points, dtype=float)],
+                        dtype=bool).reshape(-1, 8)
+
     def heuristic(self, xy: np.ndarray) -> int:
         """Admissible, consistent lower bound on the actions from xy to the goal region."""
         w = self.world
