@@ -1,4 +1,4 @@
-"""Typed configuration: every default of MODEL.md lives here, and only here.
+"""Typed configuration: every default (docs/model.md section 10) lives here, and only here.
 
 A config file is TOML with one table per section below (``[learning]``,
 ``[replay]``, ...). Every key is optional; unknown keys, wrong types and values
@@ -11,13 +11,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import tomllib
+import reprlib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
+from pcnav.files import tomllib
 
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
@@ -30,7 +32,7 @@ def param(default: Any, doc: str, *, min: float | None = None, max: float | None
 
 @dataclass(frozen=True)
 class WorldConfig:
-    """The paper's arena and maze recipe (MODEL.md section 1), used by the generator."""
+    """The paper's arena and maze recipe (docs/model.md section 1), used by the generator."""
 
     arena: tuple[float, float, float, float] = param(
         (-1.1, 1.1, -1.5, 1.5), "arena bounds xmin, xmax, ymin, ymax (m)")
@@ -45,7 +47,7 @@ class WorldConfig:
 
 @dataclass(frozen=True)
 class PlaceCellConfig:
-    """Place-cell layout and activation (MODEL.md section 2)."""
+    """Place-cell layout and activation (docs/model.md section 2)."""
 
     layout: str = param("uniform", "'uniform' (grid below) or a CSV file of x,y,r")
     columns: int = param(20, "uniform grid: cells along x", min=1)
@@ -56,7 +58,7 @@ class PlaceCellConfig:
 
 @dataclass(frozen=True)
 class LearningConfig:
-    """Actor-critic and online learning (MODEL.md sections 3-4)."""
+    """Actor-critic and online learning (docs/model.md sections 3-4)."""
 
     gamma: float = param(0.95, "discount factor", min=0.0, max=1.0)
     alpha_v: float = param(0.4, "critic learning rate", min=0.0)
@@ -67,15 +69,12 @@ class LearningConfig:
     momentum_same: float = param(0.83, "momentum weight of the previous heading", min=0.0)
     momentum_adjacent: float = param(0.06, "momentum weight of each heading at +-45 deg", min=0.0)
     momentum_other: float = param(0.01, "momentum weight of each of the other five", min=0.0)
-    familiarity: bool = param(
-        False, "once replay has taught the actor, the online policy divides the preferences "
-        "by 1 + F(s), F(s) = sum_i P_i(s) n_i the familiarity of the state, n_i the activation "
-        "of cell i summed over the episode's earlier steps: a robot that keeps returning to "
-        "the same places grows ever more exploratory, so no replayed preference can lock it "
-        "in place (pcnav.core.actor_critic.Familiarity); false: MODEL.md")
+    familiarity: bool = param(False, "after replay, divide the online preferences by 1 + F(s), "
+                              "F(s) = sum_i P_i(s) n_i, n_i cell i's activation summed over the "
+                              "episode so far (pcnav.core.actor_critic.Familiarity)")
     inhibitor: Literal["centre-line", "footprint"] = param(
         "centre-line", "obstacle inhibitor O_ij of the path matrix: 'centre-line' cuts pairs "
-        "whose centre-to-centre segment crosses a wall (MODEL.md); 'footprint' also cuts pairs "
+        "whose centre-to-centre segment crosses a wall (the paper's); 'footprint' also cuts pairs "
         "whose segment passes closer to an interior wall than the robot's footprint radius "
         "plus half a wall thickness, so replay teaches no move the body cannot make "
         "('johnson-redish' has no inhibitor at all)")
@@ -87,7 +86,7 @@ ReplayStrategy = Literal["path-matrix", "none", "max-connection", "johnson-redis
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    """Offline learning between episodes (MODEL.md sections 4-5)."""
+    """Offline learning between episodes (docs/model.md sections 4-5)."""
 
     strategy: ReplayStrategy = param(
         "path-matrix", "how replay events are produced: 'path-matrix' (the paper: softmax "
@@ -98,27 +97,23 @@ class ReplayConfig:
     threshold: float = param(1e-4, "T: only connections c_ij > T are replayed")
     max_sequence_events: int = param(1000, "a replay sequence ends after this many events", min=1)
     transition: Literal["centres", "one-step"] = param(
-        "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (MODEL.md); "
+        "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (the paper); "
         "'one-step' the point one robot step from p_i along the action (authors' simulator)")
     actor_bound: float = param(
         0.0, "replay clips the actor weights it changes to [-b, b] (bounded preferences); "
-        "0: unbounded (MODEL.md)", min=0.0)
-    free_actions: bool = param(
-        False, "'path-matrix' (and its variants): an event whose action the robot could not "
-        "take at the replayed state (blocked at the cell's centre by the robot's own mask) "
-        "teaches the critic only, not the actor; false: every action (MODEL.md)")
-    buffer_size: int = param(100_000, "'experience': online transitions kept (oldest dropped)",
-                             min=1)
+        "0: unbounded (the paper)", min=0.0)
+    free_actions: bool = param(False, "path-matrix replay: an event whose action is blocked at "
+                               "its cell's centre (the robot's own mask) teaches the critic only")
+    buffer_size: int = param(100_000, "'experience': transitions kept, oldest dropped", min=1)
     priority_threshold: float = param(
         1e-6, "'prioritized': pairs with |delta| <= this leave the queue", min=0.0)
     strategies: list[ReplayStrategy] = param(
-        [], "strategies a budget-curve sweep compares (pcnav.studies.budget_curve); 'pcnav run' "
-        "uses 'strategy' only")
+        [], "strategies 'pcnav budget-curve' compares; 'pcnav run' uses 'strategy' only")
 
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """The robot, its motion and its action-validity rule (MODEL.md section 8)."""
+    """The robot, its motion and its action-validity rule (docs/model.md section 8)."""
 
     motion: Literal["kinematic", "dynamic"] = param(
         "kinematic", "'kinematic': moves of exactly one step; 'dynamic': wheels and odometry")
@@ -140,19 +135,32 @@ class RobotConfig:
     point_radius: float = param(
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
-    # Dynamic motion: wheel velocity control closed on odometry (MODEL.md section 8).
-    time_step: float = param(1 / 240, "physics time step = control period (s)", min=0.0)
+    # Dynamic motion: wheel velocity control closed on odometry (docs/model.md section 8).
+    time_step: float = param(
+        1 / 60, "physics time step = control period (s); at 1/60 with the settings below the "
+        "wheels slip ~0.03 deg of heading per action, as at 1/240 with Bullet's defaults, in "
+        "a quarter of the steps", min=0.0)
     solver_iterations: int = param(
-        30, "PyBullet constraint-solver iterations per step (10: the wheels slip ~0.1 deg of "
-        "heading per action, which odometry cannot see; 30: ~0.01 deg)", min=1)
+        80, "PyBullet constraint-solver iterations per step (at 1/60 s: 30 let the wheels slip "
+        "2x more, 100 ~0.8x), which odometry cannot see", min=1)
+    constraint_solver: Literal["dantzig", "sequential-impulse"] = param(
+        "dantzig", "PyBullet's constraint solver: 'dantzig' (Bullet's MLCP solver with "
+        "Dantzig's pivoting method) or 'sequential-impulse' (Bullet's default; at 1/240 s "
+        "and 30 iterations its wheels slip 3x more)")
+    contact_breaking_threshold: float = param(
+        0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
+        "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
+        "fights the wheel's own; one setting for all clients of a process", min=0.0)
     wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
                                 min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
     max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
                                     min=0.0)
-    max_turn_rate: float = param(8.0, "top turn rate (rad/s)", min=0.0)
-    max_turn_acceleration: float = param(60.0, "turn acceleration and braking limit (rad/s^2)",
-                                         min=0.0)
+    max_turn_rate: float = param(12.0, "top turn rate (rad/s)", min=0.0)
+    max_turn_acceleration: float = param(
+        120.0, "turn acceleration and braking limit (rad/s^2); the wheels then push 1.3 N "
+        "each, half what their friction holds (forward, 3 m/s^2 is half of what tips the "
+        "body onto its back)", min=0.0)
     heading_gain: float = param(10.0, "while driving: turn rate per radian of heading error (1/s)",
                                 min=0.0)
     turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",
@@ -163,6 +171,9 @@ class RobotConfig:
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",
                                   min=0.0)
+    contact_margin: float = param(
+        0.05, "dynamic: an action reads wall contacts from the walls within body_radius + "
+        "its distance + this of its start (m); the body cannot reach the others", min=0.0)
     # Odometry noise (dynamic motion only; the kinematic robot refuses it). 0: none.
     wheel_slip: float = param(
         0.0, "dynamic: relative std of each wheel's slip, drawn per wheel once per action: "
@@ -180,7 +191,7 @@ class RobotConfig:
 
 @dataclass(frozen=True)
 class ProtocolConfig:
-    """Trials, episodes and budgets (MODEL.md section 6)."""
+    """Trials, episodes and budgets (docs/model.md section 6)."""
 
     kind: Literal["trials", "detours"] = param(
         "trials", "'trials': the paper's protocol (sec. 6); 'detours': the Fig. 4 experiment")
@@ -195,7 +206,7 @@ class ProtocolConfig:
 
 @dataclass(frozen=True)
 class DetoursConfig:
-    """The path-matrix property experiment (MODEL.md section 7, the paper's Fig. 4).
+    """The path-matrix property experiment (docs/model.md section 7, the paper's Fig. 4).
 
     The robot walks, in steps of robot.step, from a start straight toward the goal; at a
     fraction of the way (the detour cell) it takes a detour that comes back to
@@ -243,15 +254,14 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         choices = typing.get_args(hint)
         if value not in choices:
             raise ConfigError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
-                              f"not {value!r}")
+                              f"not {reprlib.repr(value)}")
         return value
     if origin in (tuple, list):
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{where}: must be a list, not {type(value).__name__}")
         args = typing.get_args(hint)
         if origin is list:
-            items = [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
-            return items
+            return [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -260,23 +270,23 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in pairs)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where}: must be true or false, not {value!r}")
+            raise ConfigError(f"{where}: must be true or false, not {reprlib.repr(value)}")
         return value
     if hint is int:
         if isinstance(value, float) and value.is_integer():
             value = int(value)  # lets budgets be written 16e6
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: must be an integer, not {value!r}")
+            raise ConfigError(f"{where}: must be an integer, not {reprlib.repr(value)}")
         return value
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where}: must be a number, not {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: must be finite, not {value!r}")
+            raise ConfigError(f"{where}: must be a number, not {reprlib.repr(value)}")
+        if isinstance(value, int) and value.bit_length() > 1024 or not math.isfinite(value):
+            raise ConfigError(f"{where}: must be finite, not {reprlib.repr(value)}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: must be a string, not {value!r}")
+            raise ConfigError(f"{where}: must be a string, not {reprlib.repr(value)}")
         return value
     raise TypeError(f"unsupported config type {hint!r} at {where}")  # a bug, not bad input
 
@@ -286,9 +296,9 @@ def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> Non
     for v in value if isinstance(value, list | tuple) else (value,):
         if isinstance(v, int | float) and not isinstance(v, bool):
             if lo is not None and v < lo:
-                raise ConfigError(f"{where}: must be >= {lo}, not {v!r}")
+                raise ConfigError(f"{where}: must be >= {lo}, not {reprlib.repr(v)}")
             if hi is not None and v > hi:
-                raise ConfigError(f"{where}: must be <= {hi}, not {v!r}")
+                raise ConfigError(f"{where}: must be <= {hi}, not {reprlib.repr(v)}")
 
 
 def _section_from_dict(cls: type, data: Any, where: str) -> Any:
@@ -307,8 +317,11 @@ def _section_from_dict(cls: type, data: Any, where: str) -> Any:
     return cls(**values)
 
 
-def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
-    """Build a Config from nested dicts; errors are prefixed by ``source``."""
+def from_dict(data: dict[str, Any], source: str = "<config>",
+              origins: typing.Mapping[str, str] | None = None) -> Config:
+    """Build a Config from nested dicts and check the rules between its keys
+    (pcnav.rules); errors are prefixed by ``source`` and by the ``origins`` (``section.key``
+    -> the command-line text that set it) of the keys they name."""
     sections = {f.name: f for f in dataclasses.fields(Config)}
     unknown = sorted(set(data) - set(sections))
     if unknown:
@@ -321,7 +334,11 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
             built[name] = _section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
-    return Config(**built)
+    cfg = Config(**built)
+    from pcnav.rules import check_rules  # the rules read Config's sections
+
+    check_rules(cfg, source, origins or {})
+    return cfg
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -332,58 +349,52 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         raise ConfigError(f"--set {text!r}: expected section.key=value")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # not TOML, or nested too deeply
         value = raw.strip()
     return section, name, value
 
 
 def load_config(path: str | Path | None,
-                overrides: typing.Iterable[str | tuple[str, str, Any]] = ()) -> Config:
+                overrides: typing.Iterable[str | tuple] = ()) -> Config:
     """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
-    ``--set`` texts ``section.key=value``, or (section, key, value) triples of values a
-    command line flag has already parsed. Both are checked like values in the file.
+    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of
+    values a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named
+    by errors). Both are checked like values in the file.
 
-    Relative world paths in ``[protocol].worlds`` are resolved against the config
-    file's folder, so a config runs the same from any working directory.
+    ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
+    in ``[protocol].worlds`` are resolved against the config file's folder, so a config
+    runs the same from any working directory; a name that is no file there is a bundled
+    world's (``M104``).
     """
     data: dict[str, Any] = {}
     source = "<defaults>"
+    origins: dict[str, str] = {}
     if path is not None:
-        path = Path(path)
+        path = config_file(path)
         source = str(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ConfigError(f"{path}: no such file") from None
+            raise ConfigError(f"{path}: no such file, nor a bundled config (pcnav list)") from None
         except (OSError, UnicodeDecodeError) as err:
             raise ConfigError(f"{path}: cannot read ({err})") from None
-        except tomllib.TOMLDecodeError as err:
+        except (tomllib.TOMLDecodeError, RecursionError) as err:  # (too deeply nested)
             raise ConfigError(f"{path}: not valid TOML ({err})") from None
         worlds = data.get("protocol", {}).get("worlds") if isinstance(
             data.get("protocol"), dict) else None
         if isinstance(worlds, list):
             data["protocol"]["worlds"] = [
-                str((path.parent / w).resolve()) if isinstance(w, str) and not Path(w).is_absolute()
-                else w for w in worlds]
+                str(world_file(w, path.parent).resolve()) if isinstance(w, str) else w
+                for w in worlds]
     for override in overrides:
-        section, name, value = (parse_override(override) if isinstance(override, str)
-                                else override)
+        if isinstance(override, str):
+            section, name, value = parse_override(override)
+            origins[f"{section}.{name}"] = f"--set {override}"
+        else:
+            section, name, value, *flag = override
+            origins[f"{section}.{name}"] = flag[0] if flag else f"{section}.{name} of a flag"
         if not isinstance(data.setdefault(section, {}), dict):
             raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
-    return from_dict(data, source)
+    return from_dict(data, source, origins)
 
-
-def to_toml(cfg: Config | None = None) -> str:
-    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
-    cfg = cfg or Config()
-    data = cfg.to_dict()
-    lines = []
-    for section in dataclasses.fields(Config):
-        cls = typing.get_type_hints(Config)[section.name]
-        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
-        for f in dataclasses.fields(cls):
-            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
-                         f"# {f.metadata['doc']}")
-        lines.append("")
-    return "\n".join(lines)

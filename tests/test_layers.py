@@ -12,7 +12,8 @@ import pcnav
 
 PACKAGE = Path(pcnav.__file__).parent
 
-FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files")
+FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files", "pcnav.bundled",
+               "pcnav.rules")
 
 ALLOWED = {
     "foundations": {"foundations"},
@@ -23,9 +24,10 @@ ALLOWED = {
     "envs": {"foundations", "core", "sim", "report", "envs"},
     "studies": {"foundations", "core", "sim", "report", "experiment", "studies"},
     "cli": {"foundations", "core", "sim", "report", "experiment", "studies", "cli"},
-    "entry": {"cli"},
+    "entry": {"envs", "experiment", "cli"},
 }
-"""The layers each layer may import. ``entry``: ``pcnav/__init__`` and ``__main__``."""
+"""The layers each layer may import. ``entry``: ``pcnav/__init__`` (the Gymnasium
+registration, ``open_results``) and ``__main__``."""
 
 FORBIDDEN_EXTERNAL = {"core": {"pybullet", "pybullet_utils", "matplotlib", "gymnasium"},
                       "sim": {"matplotlib", "gymnasium"}}

@@ -72,7 +72,7 @@ def test_search_gives_up_after_max_nodes():
     gap = [[-1.1, 0.0, -0.03, 0.0], [0.03, 0.0, 1.1, 0.0]]
     w = world(walls=gap)
     assert min_actions(w, (1.0, -1.4), POINT) > 32
-    with pytest.raises(WorldError, match="no path within 300 lattice nodes"):
+    with pytest.raises(WorldError, match="no path to the goal found within 300 lattice nodes"):
         min_actions(w, (1.0, -1.4), BODY, max_nodes=300)
 
 
@@ -131,7 +131,7 @@ def test_euclidean_is_a_lower_bound_on_the_lattice_path(seed):
             assert euclidean_shortest(w, s, fp) <= min_actions(w, s, fp) * 0.08 + 1e-9
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="needs ../shared/reference/scs")
+@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
 @pytest.mark.parametrize("maze", ["open", "M104", "M204", "M100", "M200"])
 @pytest.mark.parametrize("thickness", [0.0, 0.01])
 def test_the_authors_minimum_actions(maze, thickness):

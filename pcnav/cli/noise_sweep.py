@@ -12,13 +12,18 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import add_variant_sweep_options, number, run_variant_sweep_command
+from pcnav.cli.options import (
+    add_variant_sweep_options,
+    described,
+    number,
+    run_variant_sweep_command,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "noise-sweep", help="learning against odometry noise (dynamic robot)",
-        description=__doc__.splitlines()[0])
+        **described(__doc__))
     parser.add_argument("config", help="noise-sweep config (TOML), e.g. "
                         "experiments/odometry_noise.toml")
     parser.add_argument("--level", action="append", metavar="P",
@@ -31,8 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def noise_sweep(args: argparse.Namespace) -> int:
     from pcnav.studies.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
 
-    levels = ([("robot", "noise_levels", [number("--level", level) for level in args.level])]
-              if args.level else [])
+    levels = ([("robot", "noise_levels", [number("--level", level) for level in args.level],
+                " ".join(f"--level {level}" for level in args.level))] if args.level else [])
     return run_variant_sweep_command(
         args, levels, run=run_noise_sweep, write=write_noise_sweep,
         variants_of=lambda cfg: levels_of(cfg, args.config), what="odometry noise")

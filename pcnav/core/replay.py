@@ -1,4 +1,4 @@
-"""Replay: offline learning from the path matrix between episodes (MODEL.md section 5).
+"""Replay: offline learning from the path matrix between episodes (docs/model.md section 5).
 
 A replay phase performs ``budget`` replay events. A sequence starts at a cell drawn
 uniformly at random; one event from cell i draws j among C_i = {j != i : c_ij > T}
@@ -37,6 +37,7 @@ import numpy as np
 
 from pcnav.config import ReplayConfig
 from pcnav.core.actor_critic import N_ACTIONS, ActorCritic
+from pcnav.core.alias import alias_tables
 from pcnav.core.kernels import (
     learn,
     learn_reference,
@@ -108,7 +109,7 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
                   step: float | None = None) -> ReplayTables:
     """Per-row sampling tables and centre activations for one replay phase.
 
-    step: None, the next state of pair (i, j) is the centre p_j (MODEL.md section 5);
+    step: None, the next state of pair (i, j) is the centre p_j (docs/model.md section 5);
     a length (m), it is p_i + step * (cos theta_a, sin theta_a), the place one action
     away, as in the authors' simulator.
     """
@@ -125,12 +126,7 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
     if len(c):
         row_max = np.repeat(np.maximum.reduceat(c, row_ptr[:-1][nonempty]), counts[nonempty])
     weights = np.exp(c - row_max)
-    keep = np.ones(len(c))
-    alias = np.arange(len(c), dtype=np.int64)
-    for i in np.flatnonzero(nonempty):
-        lo, hi = row_ptr[i], row_ptr[i + 1]
-        keep[lo:hi], alias[lo:hi] = _alias_table(weights[lo:hi])
-        alias[lo:hi] += lo
+    keep, alias = alias_tables(row_ptr, weights, np.flatnonzero(nonempty))
     d = cells.centres[targets] - cells.centres[rows]
     actions = (np.rint(np.arctan2(d[:, 1], d[:, 0]) / (np.pi / 4)).astype(np.int64)
                % N_ACTIONS)

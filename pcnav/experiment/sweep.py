@@ -14,22 +14,24 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from tqdm import tqdm
-
 from pcnav.config import Config, from_dict
-from pcnav.errors import ConfigError, PcnavError
-from pcnav.experiment.records import write_episodes_csv
+from pcnav.errors import ConfigError, PcnavError, critical_section
+from pcnav.experiment.folder import check_out_dir, results_folder_lock
+from pcnav.experiment.records import write_episodes_csv, write_run_config
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session, TrialResult
-from pcnav.report.tables import summary_line, write_table1
+from pcnav.report.progress import advance, progress_bar
+from pcnav.report.tables import summary_line, table_name, write_table1
 
 START_METHOD = "spawn"
 """Worker processes start fresh: forking a parent that holds PyBullet clients or numba
@@ -65,11 +67,17 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
         raise ConfigError(f"{source}: protocol.budgets: must list at least one budget")
     if len(set(protocol.budgets)) != len(protocol.budgets):
         raise ConfigError(f"{source}: protocol.budgets: repeated budget in {protocol.budgets}")
+    planned = len(protocol.worlds) * len(protocol.budgets) * protocol.trials
+    if planned > MAX_TRIALS:
+        raise ConfigError(f"{source}: protocol.trials: {protocol.trials:g} trials per world and "
+                          f"budget make {planned:.3g} trials, more than a sweep plans "
+                          f"({MAX_TRIALS:,})")
     session = Session(cfg)
     names: dict[str, str] = {}
     for i, path in enumerate(protocol.worlds):
         if not Path(path).is_file():
-            raise ConfigError(f"{source}: protocol.worlds[{i}]: {path}: no such file")
+            raise ConfigError(f"{source}: protocol.worlds[{i}]: {path}: no such file, nor a "
+                              "bundled world (pcnav list)")
         world = session.world(path)
         if world.name in names:
             raise ConfigError(f"{source}: protocol.worlds: {names[world.name]} and {path} "
@@ -78,6 +86,39 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
         session.cells(path)
         session.optimal_actions(path)
     return session
+
+
+MAX_TRIALS = 10_000_000
+"""The most trials one sweep plans (its list of trials is held in memory)."""
+
+REPLAY_EVENTS_PER_SECOND = 25e6
+"""The path-matrix replay kernel's rate on one core (benchmarks/replay.py), for the
+estimate of :func:`warn_if_long`; the other strategies are slower."""
+
+ONLINE_SECONDS_PER_TRIAL = {"kinematic": 0.05, "dynamic": 10.0}
+"""About the least a trial's four online episodes take, by robot.motion (s)."""
+
+
+def warn_if_long(cfg: Config, workers: int) -> float:
+    """Print a warning on stderr when the whole sweep would take more than an hour of
+    computing even if every trial were fast; returns that estimate (s)."""
+    p = cfg.protocol
+    trials = len(p.worlds) * p.trials
+    seconds = (trials * len(p.budgets) * ONLINE_SECONDS_PER_TRIAL[cfg.robot.motion]
+               + trials * 3 * sum(p.budgets) / REPLAY_EVENTS_PER_SECOND) / workers
+    if seconds > 3600:
+        print(f"pcnav: warning: {trials * len(p.budgets):.3g} trials, up to "
+              f"{3 * max(p.budgets):.3g} replay events each: at least "
+              f"{_duration(seconds)} on {workers} worker(s); Ctrl-C stops, rerunning resumes",
+              file=sys.stderr)
+    return seconds
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("hours", 3600)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.0f} s"
 
 
 def plan(cfg: Config, session: Session) -> list[TrialSpec]:
@@ -96,6 +137,7 @@ _worker_session: Session | None = None
 def _init_worker(config: dict[str, Any]) -> None:
     """Process-pool initialiser: one Session (one set of PyBullet clients) per process."""
     global _worker_session
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers (Ctrl-C)
     _worker_session = Session(from_dict(config, "<worker>"))
 
 
@@ -155,12 +197,24 @@ class Backend:
                                    mp_context=multiprocessing.get_context(START_METHOD),
                                    initializer=_init_worker, initargs=(self.cfg.to_dict(),))
         try:
-            futures = [pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
-                       for s in specs]
-            for future in as_completed(futures):
-                yield future.result()
+            with critical_section():
+                pending = {pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
+                           for s in specs}
+            while pending:
+                with critical_section():  # a signal is raised after the wait, not inside
+                    done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield future.result()
+        except BaseException:
+            # Stopped (a signal, an error storing a result): end the trials in flight now
+            # instead of waiting for them; they rerun on resume.
+            with critical_section():
+                for process in list((pool._processes or {}).values()):
+                    process.terminate()
+            raise
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            with critical_section():
+                pool.shutdown(wait=True, cancel_futures=True)
 
     def _run_dask(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
         from distributed import as_completed as dask_completed
@@ -209,16 +263,19 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
     stdout = stdout or sys.stdout
     out_dir = Path(out_dir)
     session = validate(cfg, source)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise PcnavError(f"--out {out_dir}: exists and is not a folder")
+    check_out_dir(out_dir)
+    warn_if_long(cfg, workers or (os.cpu_count() or 1))
     specs = plan(cfg, session)
     backend = Backend(cfg, session, workers, scheduler)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        with ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
+        with results_folder_lock(out_dir), \
+                ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
             for path in cfg.protocol.worlds:
-                store.check_world(session.world(path), path)
+                store.check_world(session.world(path), path, session.cells(path))
+            write_run_config(cfg, out_dir)
             stored = store.stored_keys()
+            store.verify(stored & {s.key for s in specs})
             todo = [s for s in specs if s.key not in stored]
             left: dict[tuple[str, int], int] = {}
             for spec in todo:
@@ -229,19 +286,24 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             print(f"{len(todo)} of {len(specs)} trials to run on {backend.describe()}; "
                   f"results in {out_dir}", file=stdout, flush=True)
             config = cfg.to_dict()
-            with tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial",
-                      file=sys.stderr, disable=not progress, dynamic_ncols=True) as bar:
-                for result in backend.run(todo):
-                    store.add_trial(result, config)
-                    bar.update(1)
-                    group = (result.world, result.budget)
-                    left[group] -= 1
-                    if left[group] == 0:
-                        bar.write(_group_line(store, specs, *group), file=stdout)
+            with progress_bar(len(specs), "trial", initial=len(specs) - len(todo),
+                              enabled=progress) as bar, \
+                    _TrialsInFlight(bar, backend.workers, len(todo)) as in_flight:
+                with closing(backend.run(todo)) as results:
+                    for result in results:
+                        with critical_section():  # a trial is stored whole, or not at all
+                            store.add_trial(result, config)
+                            group = (result.world, result.budget)
+                            left[group] -= 1
+                            if left[group] == 0:
+                                bar.write(_group_line(store, specs, *group), file=stdout)
+                            in_flight.finished()
             rows = store.episode_rows(s.key for s in specs)
             names = [session.world(p).name for p in cfg.protocol.worlds]
             episodes_csv = write_episodes_csv(rows, out_dir / "episodes.csv")
-            table_md, table_csv = write_table1(rows, out_dir, names)
+            experiment = Path(source).stem if Path(source).is_file() else out_dir.name
+            table_md, table_csv = write_table1(rows, out_dir, names,
+                                               table_name(names, experiment))
             pngs = []
             if figures:
                 from pcnav.report.figures import write_figures  # matplotlib only when asked for
@@ -251,11 +313,49 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
         session.close()
     outputs = SweepOutputs(out_dir, out_dir / "results.sqlite", episodes_csv, table_md,
                            table_csv, pngs, ran=len(todo), stored=len(specs) - len(todo))
-    print(f"results: {outputs.database}\nepisodes: {episodes_csv}\n"
+    print(f"results: {outputs.database}\nconfig: {out_dir / 'config.toml'}\n"
+          f"episodes: {episodes_csv}\n"
           f"tables: {table_md}, {table_csv}", file=stdout)
     if pngs:
         print(f"figures: {out_dir / 'figures'} ({len(pngs)} PNG)", file=stdout)
     return outputs
+
+
+class _TrialsInFlight:
+    """Keeps a sweep's progress bar moving between finished trials: it shows how many
+    trials are running and is redrawn every ``interval`` s (elapsed time)."""
+
+    def __init__(self, bar: Any, workers: int, todo: int, interval: float = 1.0):
+        self.bar, self.workers, self.left, self.interval = bar, workers, todo, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._tick, daemon=True)
+
+    def __enter__(self) -> _TrialsInFlight:
+        self._show()
+        if not self.bar.disable and self.left:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+    def _show(self, refresh: bool = True) -> None:
+        running = min(self.workers, self.left)
+        self.bar.set_postfix_str(f"{running} running" if running else "", refresh=refresh)
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.interval):
+            self.bar.refresh()
+
+    def finished(self) -> None:
+        """One more trial is done."""
+        self.left -= 1
+        if not self.left:
+            self._stop.set()
+        self._show(refresh=False)
+        advance(self.bar)
 
 
 def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budget: int) -> str:

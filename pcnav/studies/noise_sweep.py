@@ -46,8 +46,6 @@ def levels_of(cfg: Config, source: str = "<config>") -> list[float]:
     levels = list(cfg.robot.noise_levels)
     if not levels:
         raise ConfigError(f"{source}: robot.noise_levels: must list at least one level")
-    if cfg.robot.motion != "dynamic":
-        raise ConfigError(f"{source}: robot.motion: a noise sweep needs 'dynamic'")
     return levels
 
 
@@ -77,7 +75,7 @@ def noise_rows(out_dir: str | Path, levels: list[float]) -> list[dict]:
         database = Path(out_dir) / level_name(level) / "results.sqlite"
         if not database.is_file():
             continue
-        with ResultStore(database) as store:
+        with ResultStore.read(database) as store:
             episodes = [e for world, budget, trial in sorted(store.stored_keys())
                         for e in store.load_trial(world, budget, trial).episodes]
         for (world, budget), group in group_rows(episodes, lambda e: (e.world, e.budget)).items():
