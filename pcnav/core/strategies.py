@@ -93,4 +93,4 @@ def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: Experienc
     if strategy == "max-connection":
         path_matrix = path_matrix.strongest_only()
     return replay(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
-                  free if cfg.free_actions else None)
+                  free=free if cfg.free_actions else None)
