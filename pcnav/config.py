@@ -102,13 +102,13 @@ class ReplayConfig:
     actor_bound: float = param(
         0.0, "replay clips the actor weights it changes to [-b, b] (bounded preferences); "
         "0: unbounded (the paper)", min=0.0)
-    buffer_size: int = param(100_000, "'experience': online transitions kept (oldest dropped)",
-                             min=1)
+    free_actions: bool = param(False, "path-matrix replay: an event whose action is blocked at "
+                               "its cell's centre (the robot's own mask) teaches the critic only")
+    buffer_size: int = param(100_000, "'experience': transitions kept, oldest dropped", min=1)
     priority_threshold: float = param(
         1e-6, "'prioritized': pairs with |delta| <= this leave the queue", min=0.0)
     strategies: list[ReplayStrategy] = param(
-        [], "strategies a budget-curve sweep compares (pcnav.studies.budget_curve); 'pcnav run' "
-        "uses 'strategy' only")
+        [], "strategies 'pcnav budget-curve' compares; 'pcnav run' uses 'strategy' only")
 
 
 @dataclass(frozen=True)
