@@ -1,6 +1,6 @@
 """The learner's online step: the numpy reference and the same step in compiled calls.
 
-One online step (MODEL.md sections 2-4) at state s: the familiarity of s (when the
+One online step (docs/model.md sections 2-4) at state s: the familiarity of s (when the
 episode uses it), the action drawn from the masked softmax with exploration momentum,
 and after the move to s': the place-cell activations at s', the TD(0) update and the
 path-matrix update. :class:`ReferenceStep` is the step as numpy code
