@@ -134,15 +134,17 @@ def _draw_points(n_points: int, rng: np.random.Generator, cfg: WorldConfig,
 
 
 def _passable(world: World, footprint: Footprint) -> bool:
-    """Whether every start may reach the goal region: a quick necessary test.
+    """Whether every start may reach the goal region: a quick screen before the planner.
 
     A free move of a disc robot keeps its centre about the footprint's radius from every
     wall box, less the gap between two of its rays. On a grid of ``GRID`` cells, a cell
     is open when its centre lies that far (less two cells, for the grid's own error) from
     the rasterised walls; a start whose open region holds no cell of the goal region
     cannot reach the goal, and the planner (A*, which must explore everything it can
-    reach before it gives up) need not be asked. A point robot (radius 0) passes
-    everywhere here.
+    reach before it gives up) need not be asked. The margins are an estimate, not a
+    proof: the screen may turn away a layout A* would accept (the generator then draws
+    the next one), never the reverse, and the shipped mazes come out as before. A point
+    robot (radius 0) passes everywhere here.
     """
     spacing = 2 * footprint.radius / max(footprint.rays - 1, 1)
     keep = footprint.radius - spacing - 2 * GRID
