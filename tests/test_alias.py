@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from pcnav.core.alias import alias_tables
-from pcnav.core.replay import _alias_table
+from pcnav.core.alias import alias_table_reference, alias_tables
 
 
 def test_alias_tables_equal_the_reference_row_by_row():
@@ -16,7 +15,7 @@ def test_alias_tables_equal_the_reference_row_by_row():
     keep, alias = alias_tables(row_ptr, weights, rows)
     for i in rows:
         lo, hi = row_ptr[i], row_ptr[i + 1]
-        ref_keep, ref_alias = _alias_table(weights[lo:hi])
+        ref_keep, ref_alias = alias_table_reference(weights[lo:hi])
         assert np.array_equal(keep[lo:hi], ref_keep)
         assert np.array_equal(alias[lo:hi], ref_alias + lo)
     assert (keep < 1.0).sum() > 1000

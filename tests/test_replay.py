@@ -14,10 +14,12 @@ from scripted import BOUNDARY, FAR, isolated, random_walk_matrix
 
 from pcnav.config import LearningConfig, PlaceCellConfig, ReplayConfig
 from pcnav.core.actor_critic import ActorCritic
+from pcnav.core.alias import alias_table_reference
 from pcnav.core.kernels import next_uniform, seed_state, uniform_reference, xoshiro_next
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-from pcnav.core.replay import _alias_table, replay, replay_reference, replay_tables
+from pcnav.core.replay import replay, replay_reference, replay_tables
+from pcnav.core.replay_kernel import keep_thresholds
 
 RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
 
@@ -134,7 +136,7 @@ def test_action_is_the_heading_closest_to_the_displacement():
 
 def test_alias_tables_give_the_softmax_probabilities():
     weights = np.exp(np.array([0.3, 1.2, 0.0001, 2.5, 0.7]))
-    keep, alias = _alias_table(weights)
+    keep, alias = alias_table_reference(weights)
     implied = keep.copy()
     np.add.at(implied, alias, 1.0 - keep)
     np.testing.assert_allclose(implied / len(weights), weights / weights.sum(), atol=1e-12)
@@ -198,7 +200,8 @@ def random_walk():
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])
 @pytest.mark.parametrize("masked", [False, True])
-def test_kernel_equals_reference_exactly(random_walk, rule, masked):
+@pytest.mark.parametrize("bound", [0.0, 0.05])
+def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound):
     cells, matrix, goal = random_walk
     learning = LearningConfig(actor_rule=rule)
     free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
@@ -206,13 +209,32 @@ def test_kernel_equals_reference_exactly(random_walk, rule, masked):
     for fn in (replay, replay_reference):
         ac = ActorCritic(len(cells), learning)
         ac.V[:] = np.linspace(0, 0.5, len(cells))  # so that learning happens from the start
-        stats = fn(matrix, cells, ac, goal, 20_000, ReplayConfig(), 9, free=free)
+        stats = fn(matrix, cells, ac, goal, 20_000, ReplayConfig(actor_bound=bound), 9,
+                   free=free)
         results.append((ac, stats))
     (ka, ks), (ra, rs) = results
     assert ks.events == rs.events == 20_000
     assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends)
     assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
     assert ks.ends["loop"] > 0 and ks.ends["goal"] > 0
+    assert len(set(np.diff(cells.centre_activations().indptr))) > 1  # rows of several lengths
+    assert (np.abs(ka.Q).max() == bound) if bound else (np.abs(ka.Q).max() > 0.05)
+
+
+def test_the_kernels_draw_is_the_references():
+    # The reference: x = u n, slot min(int(x), n - 1), kept when x - slot < keep. The
+    # kernel: slot int(x), kept when x is below keep_thresholds(keep, slot).
+    rng = np.random.default_rng(2)
+    top = np.concatenate([[0, 1, 2**52, 2**53 - 2, 2**53 - 1], rng.integers(0, 2**53, 10_000)])
+    for n in [1, 2, 3, 5, 7, 16, 17, 1000, 2**20 + 1]:
+        x = top.astype(np.float64) * 2.0 ** -53 * n
+        slot = np.minimum(x.astype(np.int64), n - 1)
+        assert np.array_equal(x.astype(np.int64), slot)  # u n < n: the clamp never acts
+        fraction = x - slot
+        for keep in (fraction, np.nextafter(fraction, 2.0), np.nextafter(fraction, -1.0),
+                     rng.random(len(x)), np.zeros(len(x)), np.ones(len(x))):
+            keep = np.clip(keep, 0.0, 1.0)  # ties, either side of them, any, the extremes
+            assert np.array_equal(x < keep_thresholds(keep, slot), fraction < keep)
 
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])

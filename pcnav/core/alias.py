@@ -1,9 +1,9 @@
 """Walker's alias tables of every row of a replay phase in one compiled call.
 
-:func:`alias_tables` is :func:`pcnav.core.replay._alias_table` (the reference, Vose's
-construction on Python lists) applied to each row, the same operations in the same
-order, so the tables are bit for bit the same; a phase over thousands of cells no
-longer pays a Python loop per row.
+:func:`alias_tables` is :func:`alias_table_reference` (Vose's construction on Python
+lists) applied to each row, the same operations in the same order, so the tables are
+bit for bit the same; a phase over thousands of cells no longer pays a Python loop per
+row.
 """
 
 from __future__ import annotations
@@ -48,3 +48,22 @@ def alias_tables(row_ptr, weights, rows):
                 small[n_small] = large[n_large]
                 n_small += 1
     return keep, alias
+
+
+def alias_table_reference(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Walker's alias table (Vose's construction) for drawing k with probability
+    weights[k] / sum(weights): draw a slot k uniformly, keep it with probability
+    keep[k], else take alias[k]. Returns keep (L,) and alias (L,) int64."""
+    n = len(weights)
+    scaled = weights * (n / weights.sum())
+    keep = np.ones(n)
+    alias = np.arange(n, dtype=np.int64)
+    small = [k for k in range(n) if scaled[k] < 1.0]
+    large = [k for k in range(n) if scaled[k] >= 1.0]
+    while small and large:
+        k, big = small.pop(), large[-1]
+        keep[k], alias[k] = scaled[k], big
+        scaled[big] -= 1.0 - scaled[k]
+        if scaled[big] < 1.0:
+            small.append(large.pop())
+    return keep, alias  # slots left in either list keep themselves (rounding leftovers)

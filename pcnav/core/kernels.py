@@ -43,17 +43,25 @@ def _rotl(x, k):
 
 
 @numba.njit(inline="always")
+def xoshiro_step(s0, s1, s2, s3):
+    """xoshiro256** on a state held in four uint64 scalars (kept in registers by a
+    kernel): (the output's top 53 bits, the next s0, s1, s2, s3)."""
+    result = _rotl(s1 * np.uint64(5), np.uint64(7)) * np.uint64(9)
+    t = s1 << np.uint64(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = _rotl(s3, np.uint64(45))
+    return result >> np.uint64(11), s0, s1, s2, s3
+
+
+@numba.njit(inline="always")
 def next_uniform(s):
     """xoshiro256**: advance the (4,) uint64 state s; return a uniform in [0, 1)."""
-    result = _rotl(s[1] * np.uint64(5), np.uint64(7)) * np.uint64(9)
-    t = s[1] << np.uint64(17)
-    s[2] ^= s[0]
-    s[3] ^= s[1]
-    s[1] ^= s[2]
-    s[0] ^= s[3]
-    s[2] ^= t
-    s[3] = _rotl(s[3], np.uint64(45))
-    return np.float64(result >> np.uint64(11)) * TWO_M53
+    top, s[0], s[1], s[2], s[3] = xoshiro_step(s[0], s[1], s[2], s[3])
+    return np.float64(top) * TWO_M53
 
 
 @numba.njit(inline="always")

@@ -33,27 +33,28 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from pcnav.config import ReplayConfig
 from pcnav.core.actor_critic import N_ACTIONS, ActorCritic
 from pcnav.core.alias import alias_tables
 from pcnav.core.kernels import (
-    learn,
     learn_reference,
-    next_uniform,
     seed_state,
     state_value_reference,
     uniform_reference,
 )
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-
-END_RULES = ("goal", "loop", "dead_end", "length", "budget")
-"""How a sequence can end, in the order of ReplayStats.ends."""
-_GOAL, _LOOP, _DEAD_END, _LENGTH, _BUDGET = range(len(END_RULES))
-
+from pcnav.core.replay_kernel import (
+    BUDGET,
+    DEAD_END,
+    END_RULES,
+    GOAL,
+    LENGTH,
+    LOOP,
+    kernel_events,
+)
 
 
 @dataclass
@@ -157,106 +158,6 @@ def sparse_activations(cells: PlaceCells, points: np.ndarray):
     return ptr, idx, p
 
 
-def _alias_table(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Walker's alias table (Vose's construction) for drawing k with probability
-    weights[k] / sum(weights): draw a slot k uniformly, keep it with probability
-    keep[k], else take alias[k]. Returns keep (L,) and alias (L,) int64."""
-    n = len(weights)
-    scaled = weights * (n / weights.sum())
-    keep = np.ones(n)
-    alias = np.arange(n, dtype=np.int64)
-    small = [k for k in range(n) if scaled[k] < 1.0]
-    large = [k for k in range(n) if scaled[k] >= 1.0]
-    while small and large:
-        k, big = small.pop(), large[-1]
-        keep[k], alias[k] = scaled[k], big
-        scaled[big] -= 1.0 - scaled[k]
-        if scaled[big] < 1.0:
-            small.append(large.pop())
-    return keep, alias  # slots left in either list keep themselves (rounding leftovers)
-
-
-# ---------------------------------------------------------------- numba kernel
-@numba.njit(cache=True, error_model="numpy")
-def _replay_kernel(row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
-                   startable, next_ptr, next_idx, next_p, next_row, to_centres, free, V, Q,
-                   gamma, alpha_v, alpha_q, policy_gradient, bound, budget, max_length, state,
-                   ends, events, sequences, stop):
-    """The event loop from ``events`` events and ``sequences`` sequences done, until the
-    first sequence that ends at or after ``stop`` (<= budget) events; updates V, Q,
-    state and ends (5,) in place; returns (events, sequences). free (N, 8) bool: an
-    event whose action is blocked at its cell's centre teaches the critic only."""
-    n_start = startable.shape[0]
-    in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
-    pi = np.empty(8)
-    while events < stop:
-        k = int(next_uniform(state) * n_start)
-        i = startable[min(k, n_start - 1)]
-        in_sequence[i] = sequences
-        length = 0
-        while True:
-            lo = row_ptr[i]
-            hi = row_ptr[i + 1]
-            if lo == hi:
-                ends[_DEAD_END] += 1
-                break
-            x = next_uniform(state) * (hi - lo)
-            slot = min(int(x), hi - lo - 1)
-            m = lo + slot
-            if x - slot >= keep[m]:
-                m = alias[m]
-            j = targets[m]
-            if in_sequence[j] == sequences:
-                ends[_LOOP] += 1
-                break
-            # TD(0) with s = centre of i and s' = pair m's next state, weights before the update.
-            # (Written out rather than through state_value/learn: twice as fast here.)
-            s0 = act_ptr[i]
-            s1 = act_ptr[i + 1]
-            v_s = 0.0
-            for n in range(s0, s1):
-                v_s += act_p[n] * V[act_idx[n]]
-            if goal_cell[j]:
-                delta = 1.0 - v_s
-            else:
-                v_next = 0.0
-                if to_centres:  # s' = centre of j: the small centre table, faster
-                    for n in range(act_ptr[j], act_ptr[j + 1]):
-                        v_next += act_p[n] * V[act_idx[n]]
-                else:
-                    r = next_row[m]
-                    for n in range(next_ptr[r], next_ptr[r + 1]):
-                        v_next += next_p[n] * V[next_idx[n]]
-                delta = gamma * v_next - v_s
-            a = actions[m]
-            alpha_a = alpha_q if free[i, a] else 0.0
-            if policy_gradient or bound > 0.0:
-                learn(V, Q, s0, s1, act_idx, act_p, a, delta, alpha_v, alpha_a,
-                      policy_gradient, bound, pi)
-            else:
-                g = alpha_a * delta
-                for n in range(s0, s1):
-                    Q[act_idx[n], a] += g * act_p[n]
-                g = alpha_v * delta
-                for n in range(s0, s1):
-                    V[act_idx[n]] += g * act_p[n]
-            events += 1
-            length += 1
-            in_sequence[j] = sequences
-            if goal_cell[j]:
-                ends[_GOAL] += 1
-                break
-            if events == budget:
-                ends[_BUDGET] += 1
-                break
-            if length == max_length:
-                ends[_LENGTH] += 1
-                break
-            i = j
-        sequences += 1
-    return events, sequences
-
-
 CHUNK_EVENTS = 1 << 22
 """Events per kernel call (~0.15 s): a signal stops a replay phase between two calls
 (:mod:`pcnav.core.chunks`)."""
@@ -269,13 +170,14 @@ def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic
 
     goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``. step: the
     robot's step (m), used (and required) when cfg.transition is 'one-step'. The kernel
-    runs about ``chunk`` events at a time (the same events; see :func:`_kernel_events`).
+    runs about ``chunk`` events at a time (the same events; see
+    :func:`pcnav.core.replay_kernel.kernel_events`).
     free: (N, 8) bool, the actions free at each cell's centre by the robot's own mask;
     an event whose action is blocked there teaches the critic only (None: every action
     is taught, the paper).
     """
     return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
-                partial(_kernel_events, chunk=chunk))
+                partial(kernel_events, chunk=chunk))
 
 
 def replay_reference(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic,
@@ -316,23 +218,6 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
     return stats
 
 
-def _kernel_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
-                   state, ends, chunk):
-    """The kernel in chunks: each call ends at the first sequence end after ``chunk``
-    more events, so no sequence is cut in two and only the PRNG state and the counters
-    carry over (a sequence never revisits a cell: it overshoots by fewer events than
-    there are cells)."""
-    lc = ac.cfg
-    to_centres = tables.next_ptr is tables.act_ptr  # see replay_tables
-    events = sequences = 0
-    while events < budget:
-        events, sequences = _replay_kernel(
-            *tables, to_centres, free, ac.V, ac.Q, float(lc.gamma), float(lc.alpha_v),
-            float(lc.alpha_q), lc.actor_rule == "policy-gradient", bound, budget, max_length,
-            state, ends, events, sequences, min(budget, events + chunk))
-    return int(events), int(sequences)
-
-
 # ------------------------------------------------------ plain-Python reference
 def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
                       state, ends):
@@ -355,7 +240,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
         while True:
             lo, hi = row_ptr[i], row_ptr[i + 1]
             if lo == hi:
-                ends[_DEAD_END] += 1
+                ends[DEAD_END] += 1
                 break
             x = uniform_reference(s) * (hi - lo)
             slot = min(int(x), hi - lo - 1)
@@ -364,7 +249,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
                 m = alias[m]
             j = targets[m]
             if in_sequence[j] == sequences:
-                ends[_LOOP] += 1
+                ends[LOOP] += 1
                 break
             v_s = state_value_reference(V, act_ptr, act_idx, act_p, i)
             if goal_cell[j]:
@@ -379,13 +264,13 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
             length += 1
             in_sequence[j] = sequences
             if goal_cell[j]:
-                ends[_GOAL] += 1
+                ends[GOAL] += 1
                 break
             if events == budget:
-                ends[_BUDGET] += 1
+                ends[BUDGET] += 1
                 break
             if length == max_length:
-                ends[_LENGTH] += 1
+                ends[LENGTH] += 1
                 break
             i = j
         sequences += 1
