@@ -4,7 +4,8 @@ The path matrix comes from a random-walk episode (0.08 m steps, only valid moves
 for the point robot, the exploration-momentum policy with zero weights) in a
 cluttered 2.2 m x 3.0 m arena with 20 random 0.25 m walls. The kernel runs the
 paper's budget (16e6 events) after a warm-up call (numba compilation excluded);
-the reference runs a smaller budget of the same event stream.
+the reference runs a smaller budget of the same event stream. Times are CPU time of
+the process, as the other benchmarks (the kernel runs on one core).
 
     .venv/bin/python benchmarks/replay.py [--json]
 
@@ -61,9 +62,9 @@ def random_walk_path_matrix(cfg: Config, steps: int, seed: int):
 
 def timed(fn, cells, matrix, cfg: Config, budget: int, learning=None):
     ac = ActorCritic(len(cells), learning or cfg.learning)
-    start = time.perf_counter()
+    start = time.process_time()
     stats = fn(matrix, cells, ac, np.array(cfg.world.goal), budget, cfg.replay, 1)
-    return stats, time.perf_counter() - start
+    return stats, time.process_time() - start
 
 
 def main() -> None:
