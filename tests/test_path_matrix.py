@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.sparse.csgraph
 from scripted import ARENA, BOUNDARY
 
 from pcnav.config import PlaceCellConfig
@@ -115,3 +116,20 @@ def test_the_wall_screen_gives_every_pair_the_dense_answer():
     assert 100 < crossing.sum() < 3900 and (near & ~crossing).sum() > 100
     np.testing.assert_array_equal(free_segments(a, b, walls, obstacles, 0.0), ~crossing)
     np.testing.assert_array_equal(free_segments(a, b, walls, obstacles, 0.06), ~crossing & ~near)
+
+
+def test_the_footprint_inhibitor_cuts_a_gap_the_body_passes_and_the_centre_line_one_does_not():
+    # A wall along y = 0 with a 0.16 m gap (x from 0 to 0.16): wider than the body's
+    # 0.14 m sweep, but every line between the two cell columns (x = 0 and x = 0.1) that
+    # crosses it passes within 0.075 m of a tip. The robot walks up the gap's middle.
+    centres = [[x, y] for x in (0.0, 0.1) for y in (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)]
+    cells = PlaceCells(centres, [0.16] * len(centres), 0.001)
+    walls = np.array([[-1.0, 0.0, 0.0, 0.0], [0.16, 0.0, 1.0, 0.0]])
+    below, above = [0, 6], [5, 11]  # the cells at y = -0.3 and y = 0.3
+    for clearance, chained in ((0.0, True), (0.075, False)):
+        matrix = PathMatrix(cells, walls, clearance=clearance, obstacles=walls)
+        matrix.update_along(cells, segment([0.08, -0.3], [0.08, 0.3], 0.02))
+        forward = matrix.to_csr()
+        forward.data[forward.data < 0] = 0
+        hops = scipy.sparse.csgraph.shortest_path(forward, unweighted=True, indices=below)
+        assert bool(np.isfinite(hops[:, above]).all()) is chained, clearance
