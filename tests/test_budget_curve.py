@@ -77,3 +77,7 @@ def test_the_figure_draws_each_strategy_median_against_the_budget():
     assert len(ax.collections) == 2  # one interquartile band per strategy
     assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "1e3", "16e6"]
     assert ax.get_xscale() == "log" and ax.get_title() == "W"
+    # the log ratio axis is labelled where the medians lie, not only at decades
+    low, high = ax.get_ylim()
+    labels = [t.get_text() for t in ax.get_yticklabels() if low <= t.get_position()[1] <= high]
+    assert {"0.2", "0.5", "1", "2", "5"} <= set(labels)

@@ -30,6 +30,20 @@ def new_axes(fig: Figure | None = None, ax: Any = None,
     return fig, fig.add_subplot()
 
 
+LOG_RATIO_TICKS = (0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
+"""The labelled ticks of a logarithmic extra-step-ratio axis (1-2-5 steps)."""
+
+
+def label_log_ratio_axis(axis) -> None:
+    """Label a log extra-step-ratio axis (``ax.yaxis``) at LOG_RATIO_TICKS as plain
+    numbers, so that the values between 0.2 and 5, where medians after replay lie, read."""
+    from matplotlib import ticker
+
+    axis.set_major_locator(ticker.FixedLocator(LOG_RATIO_TICKS))
+    axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(ticker.NullFormatter())
+
+
 def plot_world(world, *, fig: Figure | None = None, ax: Any = None,
                paths: list[np.ndarray] | None = None,
                cells: np.ndarray | None = None) -> tuple[Figure, Any]:

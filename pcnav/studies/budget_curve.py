@@ -109,7 +109,7 @@ def curve_markdown(rows: list[dict]) -> str:
 
 def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     """Median extra step ratio against budget for one world, with interquartile bands."""
-    from pcnav.report.plots import new_axes
+    from pcnav.report.plots import label_log_ratio_axis, new_axes
 
     fig, ax = new_axes(fig, ax, size=(6.0, 4.2))
     positive = sorted({r["budget"] for r in rows if r["budget"] > 0}) or [1000]
@@ -126,6 +126,7 @@ def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     ax.axhline(NEAR_OPTIMAL, color="grey", linestyle=":", linewidth=1)
     ax.set_xscale("log")
     ax.set_yscale("log")
+    label_log_ratio_axis(ax.yaxis)
     ticks = [zero_at] + positive
     ax.set_xticks(ticks, ["0"] + [format_budget(b) for b in positive])
     ax.set_xlabel("replay budget RB (events between two episodes)")

@@ -42,8 +42,6 @@ COLUMNS = ("rule", "budget", "clutter", "walls", "wall_length", "worlds", "episo
 FLOOR = 0.02
 """The figure's lowest extra step ratio (a log axis has no 0)."""
 
-TICKS = (0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
-"""The labelled ticks of the figure's log axis."""
 
 ALL = "all"
 """The clutter label of the rows pooled over the whole suite."""
@@ -139,9 +137,10 @@ def generalization_markdown(rows: list[dict]) -> str:
 def plot_generalization(rows: list[dict], fig=None, axes=None):
     """Two panels per clutter class, for the replay budget(s) above 0: the median extra
     step ratio of episodes 2-4 with its interquartile range, and the capped share (%)."""
-    from matplotlib import ticker
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from pcnav.report.plots import label_log_ratio_axis
 
     if axes is None:
         fig = fig or Figure(figsize=(11.0, 4.6), layout="constrained")
@@ -163,9 +162,7 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
         axes[1].bar(x, [100 * r["capped_share"] for r in line.values()], width=width,
                     color=f"C{k}", label=name)
     axes[0].set_yscale("log")
-    axes[0].yaxis.set_major_locator(ticker.FixedLocator(TICKS))
-    axes[0].yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-    axes[0].yaxis.set_minor_formatter(ticker.NullFormatter())
+    label_log_ratio_axis(axes[0].yaxis)
     axes[1].set_ylim(0, max([1.0] + [100 * r["capped_share"] * 1.15 for r in replayed]))
     axes[0].axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
     axes[0].set_ylabel("extra step ratio, episodes 2-4 (median, IQR; log)")
