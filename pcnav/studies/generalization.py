@@ -42,7 +42,6 @@ COLUMNS = ("rule", "budget", "clutter", "walls", "wall_length", "worlds", "episo
 FLOOR = 0.02
 """The figure's lowest extra step ratio (a log axis has no 0)."""
 
-
 ALL = "all"
 """The clutter label of the rows pooled over the whole suite."""
 
