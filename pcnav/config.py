@@ -1,9 +1,8 @@
 """Typed configuration: every default (docs/model.md section 10) lives here, and only here.
 
-A config file is TOML with one table per section below (``[learning]``,
-``[replay]``, ...). Every key is optional; unknown keys, wrong types and values
-out of range are errors that name the file and the key. Units: metres, radians,
-actions, replay events.
+A config file is TOML with one table per section below (``[learning]``, ``[replay]``, ...)
+and those of :data:`STUDY_SECTIONS`. Every key is optional; unknown keys, wrong types and
+values out of range are errors naming the file and the key. Units: m, rad, actions, events.
 """
 
 from __future__ import annotations
@@ -20,6 +19,8 @@ from typing import Any, Literal
 from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
 from pcnav.files import tomllib
+
+STUDY_SECTIONS = ("rl",)  # sections their study reads and checks (pcnav.studies.compare_rl)
 
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
@@ -323,13 +324,12 @@ def from_dict(data: dict[str, Any], source: str = "<config>",
     (pcnav.rules); errors are prefixed by ``source`` and by the ``origins`` (``section.key``
     -> the command-line text that set it) of the keys they name."""
     sections = {f.name: f for f in dataclasses.fields(Config)}
-    unknown = sorted(set(data) - set(sections))
+    unknown = sorted(set(data) - set(sections) - set(STUDY_SECTIONS))
     if unknown:
         raise ConfigError(f"{source}: unknown section [{unknown[0]}] "
                           f"(known: {', '.join(sections)})")
-    hints = typing.get_type_hints(Config)
-    built = {}
-    for name, value in data.items():
+    hints, built = typing.get_type_hints(Config), {}
+    for name, value in ((k, v) for k, v in data.items() if k not in STUDY_SECTIONS):
         try:
             built[name] = _section_from_dict(hints[name], value, name)
         except ConfigError as err:

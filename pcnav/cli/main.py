@@ -39,6 +39,7 @@ COMMANDS = (
     "pcnav.cli.budget_curve",
     "pcnav.cli.noise_sweep",
     "pcnav.cli.generalization",
+    "pcnav.cli.compare_rl",
     "pcnav.cli.compare",
     "pcnav.cli.listing",
     "pcnav.cli.plot",

@@ -1,0 +1,176 @@
+"""``pcnav compare-rl`` (pcnav.studies.compare_rl, rl_agent, compare_rl_report): the start
+schedule, the rollout split, scoring a known trajectory, seeded reproducibility, the
+whole study on a tiny budget (resumed, tabulated, drawn) and its bad input. Needs the rl
+extra, which CI installs (.ci/run)."""
+
+import json
+
+import numpy as np
+import pytest
+from sweep_helpers import TINY_CONFIG, write_tiny_experiment
+
+pytest.importorskip("sb3_contrib")
+
+from pcnav.cli.main import main  # noqa: E402
+from pcnav.config import load_config  # noqa: E402
+from pcnav.errors import ConfigError  # noqa: E402
+from pcnav.experiment.trial import Session  # noqa: E402
+from pcnav.studies import rl_agent  # noqa: E402
+from pcnav.studies.compare_rl import Unit, load_study, ppo_unit  # noqa: E402
+
+RL_SECTION = """
+[rl]
+seeds = 2
+steps = 256
+eval_every = 128
+eval_episodes = 2
+n_envs = 2
+n_steps = 64
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    """The tiny experiment of tests/sweep_helpers.py, one budget, with an [rl] section."""
+    text = TINY_CONFIG.replace("budgets = [0, 1000]", "budgets = [1000]")
+    return write_tiny_experiment(tmp_path, text.replace("trials = 3", "trials = 2") + RL_SECTION)
+
+
+def world_path(config):
+    return load_config(config).protocol.worlds[0]
+
+
+def test_the_start_schedule_runs_its_segments_in_order_and_truncates_at_their_ends(tiny):
+    cfg = load_config(tiny)
+    env = rl_agent.make_env(world_path(tiny), cfg, [(1, 3), (2, 2), (3, 1)])
+    episodes = []
+    for _ in range(3):
+        _, info = env.reset()
+        ended = []
+        for _ in range(4):
+            *_, terminated, truncated, _ = env.step(int(np.argmax(env.unwrapped.action_masks())))
+            ended.append(terminated or truncated)
+            if ended[-1]:
+                break
+        episodes.append((info["start"], ended))
+    env.close()
+    # 3 steps from start 1, 2 from start 2, then start 3 on and on (the goal is far).
+    assert episodes == [(1, [False, False, True]), (2, [False, True]), (3, [False] * 4)]
+
+
+def test_a_budget_is_spent_in_equal_rollouts_and_shared_between_environments():
+    assert rl_agent.rollout_length(447, 2, 2048) == 224
+    assert rl_agent.rollout_length(5000, 2, 2048) == 1250
+    assert rl_agent.rollout_length(8192, 2, 2048) == 2048
+    assert rl_agent.split_segments([(1, 447), (2, 40)], 2) == [[(1, 224), (2, 20)],
+                                                               [(1, 223), (2, 20)]]
+
+
+def test_actions_of_probability_zero_are_never_drawn():
+    probabilities = np.array([[0.0, 0.5, 0.0, 0.5, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0, 0, 1.0]])
+    rng = np.random.default_rng(0)
+    drawn = np.array([rl_agent.sample_actions(probabilities, rng) for _ in range(500)])
+    assert set(drawn[:, 0]) == {1, 3} and set(drawn[:, 1]) == {7}
+
+
+def scripted(actions):
+    """A policy that takes ``actions`` in order, whatever it sees."""
+    taken = iter(actions)
+
+    def probabilities(obs, masks):
+        rows = np.zeros((len(obs), 8))
+        rows[:, next(taken)] = 1.0
+        return rows
+    return probabilities
+
+
+def test_a_known_trajectory_scores_its_hand_computed_extra_step_ratio(tiny):
+    cfg = load_config(tiny)
+    path = world_path(tiny)
+    session = Session(cfg)
+    route = session.optimal_paths(path)[1]  # from start 2
+    optimal = session.optimal_actions(path)[1]
+    headings = np.degrees(np.arctan2(*np.diff(route, axis=0).T[::-1]))
+    shortest = [int(round(h / 45)) % 8 for h in headings]
+    env = rl_agent.make_env(path, cfg)
+    rng = np.random.default_rng(0)
+    assert rl_agent.score(scripted(shortest), [env], 2, rng) == [optimal]
+    # East, back west, then the shortest route: 2 extra actions.
+    actions = rl_agent.score(scripted([0, 4] + shortest), [env], 2, rng)
+    assert rl_agent.extra_step_ratios(actions, optimal) == [pytest.approx(2 / optimal)]
+    # Always east: capped at protocol.max_actions (60).
+    actions = rl_agent.score(scripted([0] * 60), [env], 2, rng)
+    assert rl_agent.extra_step_ratios(actions, optimal) == [pytest.approx(60 / optimal - 1)]
+    env.close()
+    session.close()
+
+
+def without_cpu(value):
+    if isinstance(value, dict):
+        return {k: without_cpu(v) for k, v in value.items() if not k.endswith("cpu")}
+    return [without_cpu(v) for v in value] if isinstance(value, list) else value
+
+
+def test_the_same_seed_gives_the_same_numbers(tiny):
+    cfg, rl = load_study(tiny)
+    path = world_path(tiny)
+    optimal = Session(cfg).optimal_actions(path)
+    first, again = (ppo_unit(cfg, rl, path, Unit("tiny", "same-experience", 3, 0), optimal,
+                             [150, 60]) for _ in range(2))
+    assert first["budget"] == 210 and 210 <= first["env_steps"] < 210 + 2 * 2  # 2 rollouts
+    assert first["gradient_steps"] > 0
+    assert without_cpu(first) == without_cpu(again)
+    runs = [ppo_unit(cfg, rl, path, Unit("tiny", "random-start", 0, seed), optimal)
+            for seed in (0, 0, 1)]
+    assert without_cpu(runs[0]) == without_cpu(runs[1]) != without_cpu(runs[2])
+    assert [p["env_steps"] for p in runs[0]["curve"]] in ([128], [128, 256])
+    assert set(runs[0]["curve"][0]["ratios"]) == {"2", "3", "4"}
+
+
+def test_the_study_runs_resumes_and_writes_its_table_and_figure(tiny, tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["compare-rl", str(tiny), "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    units = sorted(p.name for p in (out / "units").glob("*.json"))
+    assert len(units) == 2 + 2 * (3 + 1)  # pcnav trials; per seed: starts 2-4, random start
+    stored = {name: (out / "units" / name).read_text() for name in units}
+    table = (out / "compare_rl.md").read_text()
+    assert "**tiny**" in table and "PPO same-experience" in table and "pcnav" in table
+    rows = (out / "compare_rl.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3 * 3 and rows[0].startswith("maze,start,protocol")
+    assert (out / "compare_rl.png").stat().st_size > 10_000
+    capsys.readouterr()
+    assert main(argv) == 0  # everything stored: nothing reruns
+    assert "0 of 10 compare-rl units to run" in capsys.readouterr().out
+    assert {n: (out / "units" / n).read_text() for n in units} == stored
+    assert main([*argv, "--tables-only"]) == 0
+    result = json.loads(stored["tiny_pcnav_0_0.json"])["result"]
+    assert len(result["replay_cpu"]) == 3 and result["replay_events"] == [1000] * 3
+    # Another [rl] (a longer cap) does not mix with these units.
+    assert main([*argv, "--steps", "512"]) == 2
+    assert "stored under another config" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flags, expected", [
+    (["--seeds", "0"], "rl.seeds: must be >= 1"),
+    (["--seeds", "x"], "--seeds 'x': not an integer"),
+    (["--seeds", "3"], "more than protocol.trials = 2"),
+    (["--steps", "100"], "rl.eval_every: 128 must be a multiple"),
+    (["--workers", "0"], "--workers 0: must be >= 1"),
+    (["--world", "nowhere.toml"], "nowhere.toml"),
+])
+def test_bad_input_is_one_line_and_exit_2(tiny, tmp_path, capsys, flags, expected):
+    out = tmp_path / "out"
+    assert main(["compare-rl", str(tiny), "--out", str(out), "--no-progress", *flags]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and expected in err, err
+    assert not out.exists()
+
+
+def test_the_rl_section_is_checked_like_any_section(tiny):
+    tiny.write_text(tiny.read_text() + "bogus = 1\n")
+    with pytest.raises(ConfigError, match=r"tiny.toml: rl.bogus: unknown key"):
+        load_study(tiny)
+    assert load_config(tiny).protocol.budgets == [1000]  # pcnav run ignores [rl]
+    cfg, rl = load_study("compare_rl")  # the bundled study
+    assert cfg.protocol.budgets == [16_000_000] and rl.steps % rl.eval_every == 0
