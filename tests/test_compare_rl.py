@@ -3,6 +3,7 @@ schedule, the rollout split, scoring a known trajectory, seeded reproducibility,
 whole study on a tiny budget (resumed, tabulated, drawn) and its bad input. Needs the rl
 extra, which CI installs (.ci/run)."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -16,7 +17,7 @@ from pcnav.config import load_config  # noqa: E402
 from pcnav.errors import ConfigError  # noqa: E402
 from pcnav.experiment.trial import Session  # noqa: E402
 from pcnav.studies import rl_agent  # noqa: E402
-from pcnav.studies.compare_rl import Unit, load_study, ppo_unit  # noqa: E402
+from pcnav.studies.compare_rl import Unit, load_study, plan_units, ppo_unit  # noqa: E402
 
 RL_SECTION = """
 [rl]
@@ -125,6 +126,8 @@ def test_the_same_seed_gives_the_same_numbers(tiny):
     assert without_cpu(runs[0]) == without_cpu(runs[1]) != without_cpu(runs[2])
     assert [p["env_steps"] for p in runs[0]["curve"]] in ([128], [128, 256])
     assert set(runs[0]["curve"][0]["ratios"]) == {"2", "3", "4"}
+    fixed = ppo_unit(cfg, rl, path, Unit("tiny", "fixed-start", 3, 0), optimal)
+    assert [set(p["ratios"]) for p in fixed["curve"]][0] == {"3"}  # scored where it trains
 
 
 def test_the_study_runs_resumes_and_writes_its_table_and_figure(tiny, tmp_path, capsys):
@@ -165,6 +168,15 @@ def test_bad_input_is_one_line_and_exit_2(tiny, tmp_path, capsys, flags, expecte
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and expected in err, err
     assert not out.exists()
+
+
+def test_every_unit_is_planned_once(tiny):
+    cfg, rl = load_study(tiny)
+    units = plan_units(cfg, rl, {"tiny": 4})
+    assert len(units) == len(set(units)) == 2 + 2 * (3 + 1)
+    fixed = plan_units(cfg, dataclasses.replace(rl, fixed_starts=True), {"tiny": 4})
+    assert len(fixed) == len(units) + 2 * 3
+    assert {u.start for u in fixed if u.protocol == "fixed-start"} == {2, 3, 4}
 
 
 def test_the_rl_section_is_checked_like_any_section(tiny):

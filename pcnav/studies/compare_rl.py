@@ -1,5 +1,5 @@
 """Replay against deep RL: pcnav's learner and MaskablePPO on the same mazes, robot, starts
-and scoring (``pcnav compare-rl``; docs/model.md section "Replay against deep RL").
+and scoring (``pcnav compare-rl``; docs/model.md section 9.5).
 
 A compare-rl config is an ordinary experiment config with one replay budget and an
 ``[rl]`` section (:class:`RLConfig`). Per maze of ``protocol.worlds`` the study runs:

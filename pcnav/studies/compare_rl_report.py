@@ -10,9 +10,9 @@ stored in its results folder.
   CPU-seconds (pcnav: replay + online before episode k; PPO: all its training, of which
   the environment's steps; scoring not counted);
 - ``compare_rl.png``: extra step ratio against online env steps (log-log), one panel per
-  maze: PPO's random-start run (scored from starts 2-4 pooled; median and IQR band over
-  seeds; a seed stopped early keeps its last value), PPO's same-experience scores,
-  pcnav's episodes 2-4 and their medians.
+  maze: PPO's random-start runs (scored from starts 2-4 pooled; median and IQR band over
+  seeds; a seed stopped early keeps its last value) and fixed-start runs (over seeds and
+  starts), PPO's same-experience scores, pcnav's episodes 2-4 and their medians.
 """
 
 from __future__ import annotations
@@ -51,8 +51,9 @@ def _row(maze: str, start: int, protocol: str, ratios: list[float], **values) ->
     return row
 
 
-def pcnav_rows(maze: str, episodes: list[dict], cpu: list[dict]) -> list[dict]:
-    """Episode k of pcnav's trials, with their online steps and CPU time before it."""
+def pcnav_rows(maze: str, episodes: list[dict], cpu: list[dict], budget: int) -> list[dict]:
+    """Episode k of pcnav's trials, with their online steps, replay events and CPU time
+    before it (``cpu``: the stored reruns of its trials, perhaps not all yet)."""
     by_trial = group_rows(episodes, lambda e: e["trial"])
     rows = []
     for k in range(2, 1 + max(e["episode"] for e in episodes)):
@@ -61,7 +62,7 @@ def pcnav_rows(maze: str, episodes: list[dict], cpu: list[dict]) -> list[dict]:
         rows.append(_row(
             maze, k, "pcnav", [e["extra_step_ratio"] for e in episodes if e["episode"] == k],
             env_steps=_median(before),
-            replay_events=_median(sum(c["replay_events"][:k - 1]) for c in cpu),
+            replay_events=(k - 1) * budget,
             cpu_replay_s=_median(sum(c["replay_cpu"][:k - 1]) for c in cpu),
             cpu_online_s=_median(sum(c["online_cpu"][:k - 1]) for c in cpu),
             cpu_s=_median(sum(c["replay_cpu"][:k - 1]) + sum(c["online_cpu"][:k - 1])
@@ -115,7 +116,7 @@ def compare_rows(out_dir: Path, cfg: Config, rl: RLConfig) -> list[dict]:
     rows = []
     for maze, group in group_rows(episodes, lambda e: e["world"]).items():
         cpu = [u["result"] for u in by_group.get((maze, "pcnav"), [])]
-        rows += pcnav_rows(maze, group, cpu)
+        rows += pcnav_rows(maze, group, cpu, cfg.protocol.budgets[0])
     for (maze, protocol), group in by_group.items():
         by_start = group_rows(group, lambda u: u["unit"]["start"])
         if protocol == "same-experience":
@@ -152,9 +153,9 @@ def compare_markdown(rows: list[dict], cfg: Config, rl: RLConfig) -> str:
             ratio = f"{r['ratio_median']:.2f} [{r['ratio_q1']:.2f}, {r['ratio_q3']:.2f}]"
             to = ["-", "-"]
             if r["protocol"] == "pcnav":
-                compute = f"{r['replay_events']:.3g} replay events"
-                cpu = f"{r['cpu_s']:.2f} ({r['cpu_replay_s']:.2f} replay)" \
-                    if r["cpu_s"] is not None else "-"
+                compute = f"{format_budget(r['replay_events'])} replay events"
+                cpu = "-" if r["cpu_s"] is None else \
+                    f"{r['cpu_s']:.2f} ({r['cpu_replay_s']:.2f} replay)"
             else:
                 compute = f"{r['gradient_steps']:,.0f} gradient steps"
                 cpu = f"{r['cpu_s']:.1f} ({r['cpu_env_s']:.1f} env)"
@@ -188,17 +189,20 @@ def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
     mazes = list(dict.fromkeys(r["maze"] for r in rows))
     fig = Figure(figsize=(4.6 * len(mazes), 4.4), layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(mazes), squeeze=False, sharey=True)[0]
+    axes = fig.subplots(1, len(mazes), squeeze=False, sharex=True, sharey=True)[0]
     with ResultStore.read(out_dir / "pcnav" / "results.sqlite") as store:
         episodes = store.episode_rows()
     for ax, maze in zip(axes, mazes, strict=True):
         mine = [u for u in units if u["unit"]["maze"] == maze]
-        curves = [u["result"]["curve"] for u in mine if u["unit"]["protocol"] == "random-start"]
-        if curves:
-            x, y = pooled_curve(curves)
-            q1, med, q3 = np.maximum(np.percentile(y, [25, 50, 75], axis=0), FLOOR)
-            ax.plot(x, med, "-", color="C0", label=f"PPO, random starts ({len(curves)} seeds)")
-            ax.fill_between(x, q1, q3, color="C0", alpha=0.2, linewidth=0)
+        for protocol, color, label in (
+                ("random-start", "C0", "PPO, random starts, scored from 2-4 ({} seeds)"),
+                ("fixed-start", "C1", "PPO, trained and scored from start k ({} runs)")):
+            curves = [u["result"]["curve"] for u in mine if u["unit"]["protocol"] == protocol]
+            if curves:
+                x, y = pooled_curve(curves)
+                q1, med, q3 = np.maximum(np.percentile(y, [25, 50, 75], axis=0), FLOOR)
+                ax.plot(x, med, "-", color=color, label=label.format(len(curves)))
+                ax.fill_between(x, q1, q3, color=color, alpha=0.2, linewidth=0)
         same = [u for u in mine if u["unit"]["protocol"] == "same-experience"]
         for k, marker in zip((2, 3, 4), "^sD", strict=False):
             pts = [(u["result"]["env_steps"], np.median(u["result"]["ratios"]))
@@ -225,12 +229,25 @@ def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
         ax.yaxis.set_major_locator(ticker.FixedLocator(TICKS))
         ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.yaxis.set_minor_formatter(ticker.NullFormatter())
+        ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: _steps_label(v)))
+        ax.xaxis.set_minor_formatter(ticker.NullFormatter())
         ax.set_title(maze)
-        ax.set_xlabel("online env steps (log)")
+        ax.set_xlabel("online env steps before the score (log)")
         ax.grid(True, which="major", color="0.92")
-    axes[0].set_ylabel(f"extra step ratio (log; below {FLOOR} drawn at it)")
-    axes[0].legend(fontsize=7, loc="lower left")
+        ax.tick_params(labelleft=True)
+    axes[0].set_ylabel("extra step ratio from start k (log)")
+    handles = {}
+    for ax in axes:
+        handles.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
+    fig.legend(handles.values(), handles.keys(), loc="outside lower center",
+               ncols=min(4, 2 * len(mazes)),
+               fontsize=8, frameon=False)
     return fig
+
+
+def _steps_label(value: float) -> str:
+    """1000 -> '1k', 100000 -> '100k'."""
+    return f"{value / 1000:g}k" if value >= 1000 else f"{value:g}"
 
 
 def write_compare_rl(out_dir: str | Path, cfg: Config, rl: RLConfig) -> list[Path]:
