@@ -147,6 +147,11 @@ def test_the_study_runs_resumes_and_writes_its_table_and_figure(tiny, tmp_path, 
     assert "0 of 10 compare-rl units to run" in capsys.readouterr().out
     assert {n: (out / "units" / n).read_text() for n in units} == stored
     assert main([*argv, "--tables-only"]) == 0
+    # Two worker processes give the same units.
+    assert main(["compare-rl", str(tiny), "--out", str(tmp_path / "two"), "--no-progress",
+                 "--workers", "2"]) == 0
+    assert [without_cpu(json.loads((tmp_path / "two" / "units" / n).read_text()))
+            for n in units] == [without_cpu(json.loads(stored[n])) for n in units]
     result = json.loads(stored["tiny_pcnav_0_0.json"])["result"]
     assert len(result["replay_cpu"]) == 3 and result["replay_events"] == [1000] * 3
     # Another [rl] (a longer cap) does not mix with these units.

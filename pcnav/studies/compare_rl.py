@@ -279,32 +279,38 @@ def run_compare_rl(cfg: Config, rl: RLConfig, out_dir: str | Path, *, source: st
     print(f"{len(todo)} of {len(units)} compare-rl units to run; results in {out_dir}",
           flush=True)
     jobs = [(u, paths[u.maze], actions[u.maze, u.seed]) for u in todo]
-    with progress_bar(len(units), "unit", initial=len(units) - len(todo),
-                      enabled=progress) as bar:
-        if workers == 1:
-            for job in jobs:
-                store_unit(out_dir, job[0], ident, run_unit(cfg, rl, session, *job))
+    try:
+        with progress_bar(len(units), "unit", initial=len(units) - len(todo),
+                          enabled=progress) as bar:
+            for unit, result in _results(cfg, rl, session, jobs, workers):
+                store_unit(out_dir, unit, ident, result)
                 advance(bar)
-        elif jobs:
-            pool = ProcessPoolExecutor(
-                max_workers=min(workers, len(jobs)),
-                mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
-                initargs=(cfg.to_dict(), dataclasses.asdict(rl)))
-            try:
-                for future in as_completed([pool.submit(_run_in_worker, *job) for job in jobs]):
-                    unit, result = future.result()
-                    store_unit(out_dir, unit, ident, result)
-                    advance(bar)
-            except BaseException:  # stopped: end the units in flight; they rerun on resume
-                for process in list((pool._processes or {}).values()):
-                    process.terminate()
-                raise
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
-    session.close()
+    finally:
+        session.close()
     from pcnav.studies.compare_rl_report import write_compare_rl
 
     return write_compare_rl(out_dir, cfg, rl)
+
+
+def _results(cfg: Config, rl: RLConfig, session: Session, jobs: list, workers: int):
+    """(unit, result) of every job as it ends: in this process, or on ``workers`` processes."""
+    if workers == 1 or len(jobs) < 2:
+        for job in jobs:
+            yield job[0], run_unit(cfg, rl, session, *job)
+        return
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_init_worker,
+                               initargs=(cfg.to_dict(), dataclasses.asdict(rl)))
+    try:
+        for future in as_completed([pool.submit(_run_in_worker, *job) for job in jobs]):
+            yield future.result()
+    except BaseException:  # stopped: end the units in flight; they rerun on resume
+        for process in list((pool._processes or {}).values()):
+            process.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def pcnav_actions(out_dir: Path) -> dict[tuple[str, int], list[int]]:
