@@ -179,9 +179,9 @@ def test_every_unit_is_planned_once(tiny):
     cfg, rl = load_study(tiny)
     units = plan_units(cfg, rl, {"tiny": 4})
     assert len(units) == len(set(units)) == 2 + 2 * (3 + 1)
-    fixed = plan_units(cfg, dataclasses.replace(rl, fixed_starts=True), {"tiny": 4})
-    assert len(fixed) == len(units) + 2 * 3
-    assert {u.start for u in fixed if u.protocol == "fixed-start"} == {2, 3, 4}
+    fixed = plan_units(cfg, dataclasses.replace(rl, fixed_starts=[2, 4]), {"tiny": 4})
+    assert len(fixed) == len(units) + 2 * 2
+    assert {u.start for u in fixed if u.protocol == "fixed-start"} == {2, 4}
 
 
 def test_the_rl_section_is_checked_like_any_section(tiny):

@@ -11,7 +11,7 @@ A compare-rl config is an ordinary experiment config with one replay budget and 
   env steps from starts 1..k-1, in order, as pcnav's trial s spent in its episodes
   1..k-1 (PPO is on-policy: it collects its own transitions under that budget), then
   scored from start k;
-- ``random-start`` (and ``fixed-start``, from start k, when ``rl.fixed_starts``): PPO
+- ``random-start`` (and ``fixed-start``, from each start k of ``rl.fixed_starts``): PPO
   trained from random starts, scored from every start 2-4 (from start k) every
   ``rl.eval_every`` env steps up to ``rl.steps``; stopped once the median extra step
   ratio is <= 0.5 at every start it is scored from.
@@ -69,9 +69,9 @@ class RLConfig:
     n_envs: int = param(2, "environments PPO collects its rollouts from", min=1)
     n_steps: int = param(2048, "PPO's rollout steps per environment (SB3's default); "
                          "protocol (a) shortens it to spend its budget whole", min=2)
-    fixed_starts: bool = param(False, "protocol (b) also trains from each fixed start k "
-                               "(else one random-start run per seed is scored from every "
-                               "start)")
+    fixed_starts: list[int] = param([], "starts k protocol (b) also trains from, each run "
+                                    "scored from its own start (the random-start run is "
+                                    "scored from every start 2-4)", min=2)
 
 
 @dataclass(frozen=True, order=True)
@@ -140,8 +140,7 @@ def plan_units(cfg: Config, rl: RLConfig, mazes: dict[str, int]) -> list[Unit]:
         for s in range(rl.seeds):
             units += [Unit(maze, "same-experience", k, s) for k in scored]
             units.append(Unit(maze, "random-start", 0, s))
-            if rl.fixed_starts:
-                units += [Unit(maze, "fixed-start", k, s) for k in scored]
+            units += [Unit(maze, "fixed-start", k, s) for k in rl.fixed_starts if k in scored]
     return units
 
 
