@@ -195,13 +195,13 @@ def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
     for ax, maze in zip(axes, mazes, strict=True):
         mine = [u for u in units if u["unit"]["maze"] == maze]
         for protocol, color, label in (
-                ("random-start", "C0", "PPO, random starts, scored from 2-4 ({} seeds)"),
-                ("fixed-start", "C1", "PPO, trained and scored from start k ({} runs)")):
+                ("random-start", "C0", "PPO, random starts, scored from 2-4 (median, IQR)"),
+                ("fixed-start", "C1", "PPO, trained and scored from start k (median, IQR)")):
             curves = [u["result"]["curve"] for u in mine if u["unit"]["protocol"] == protocol]
             if curves:
                 x, y = pooled_curve(curves)
                 q1, med, q3 = np.maximum(np.percentile(y, [25, 50, 75], axis=0), FLOOR)
-                ax.plot(x, med, "-", color=color, label=label.format(len(curves)))
+                ax.plot(x, med, "-", color=color, label=label)
                 ax.fill_between(x, q1, q3, color=color, alpha=0.2, linewidth=0)
         same = [u for u in mine if u["unit"]["protocol"] == "same-experience"]
         for k, marker in zip((2, 3, 4), "^sD", strict=False):
@@ -219,7 +219,8 @@ def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
             if pts:
                 px, py = np.array(pts, dtype=float).T
                 ax.scatter(px, np.maximum(py, FLOOR), marker=marker, s=12, color="C2",
-                           alpha=0.35, linewidth=0)
+                           alpha=0.35, linewidth=0,
+                           label="pcnav, one trial's episode k (light)" if k == 2 else None)
                 ax.scatter([np.median(px)], [max(np.median(py), FLOOR)], marker=marker, s=70,
                            color="C2", edgecolor="black", label=f"pcnav, start {k} (median)")
         for level in CRITERIA:
