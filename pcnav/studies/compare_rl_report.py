@@ -196,9 +196,11 @@ def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
         mine = [u for u in units if u["unit"]["maze"] == maze]
         for protocol, color, label in (
                 ("random-start", "C0", "PPO, random starts, scored from 2-4 (median, IQR)"),
-                ("fixed-start", "C1", "PPO, trained and scored from start k (median, IQR)")):
-            curves = [u["result"]["curve"] for u in mine if u["unit"]["protocol"] == protocol]
+                ("fixed-start", "C1", "PPO, trained and scored from start {} (median, IQR)")):
+            runs = [u for u in mine if u["unit"]["protocol"] == protocol]
+            curves = [u["result"]["curve"] for u in runs]
             if curves:
+                label = label.format("/".join(sorted({str(u["unit"]["start"]) for u in runs})))
                 x, y = pooled_curve(curves)
                 q1, med, q3 = np.maximum(np.percentile(y, [25, 50, 75], axis=0), FLOOR)
                 ax.plot(x, med, "-", color=color, label=label)
