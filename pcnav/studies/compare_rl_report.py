@@ -24,6 +24,7 @@ import numpy as np
 from pcnav.config import Config
 from pcnav.errors import PcnavError
 from pcnav.experiment.store import ResultStore
+from pcnav.report.plots import label_log_ratio_axis
 from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
 from pcnav.studies.compare_rl import CRITERIA, PROTOCOLS, RLConfig, identity, stored_units
 
@@ -34,8 +35,6 @@ COLUMNS = ("maze", "start", "protocol", "n", "ratio_median", "ratio_q1", "ratio_
 
 FLOOR = 0.02
 """The figure's lowest extra step ratio (a log axis has no 0)."""
-
-TICKS = (0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500)
 
 
 def _median(values) -> float | None:
@@ -229,9 +228,7 @@ def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
             ax.axhline(level, color="0.6", linewidth=0.8, linestyle="--")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.yaxis.set_major_locator(ticker.FixedLocator(TICKS))
-        ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(ticker.NullFormatter())
+        label_log_ratio_axis(ax.yaxis)
         ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: _steps_label(v)))
         ax.xaxis.set_minor_formatter(ticker.NullFormatter())
         ax.set_title(maze)
