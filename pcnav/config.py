@@ -302,7 +302,7 @@ def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> Non
                 raise ConfigError(f"{where}: must be <= {hi}, not {reprlib.repr(v)}")
 
 
-def _section_from_dict(cls: type, data: Any, where: str) -> Any:
+def section_from_dict(cls: type, data: Any, where: str) -> Any:
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: must be a table, not {type(data).__name__}")
     hints = typing.get_type_hints(cls)
@@ -331,7 +331,7 @@ def from_dict(data: dict[str, Any], source: str = "<config>",
     hints, built = typing.get_type_hints(Config), {}
     for name, value in ((k, v) for k, v in data.items() if k not in STUDY_SECTIONS):
         try:
-            built[name] = _section_from_dict(hints[name], value, name)
+            built[name] = section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
     cfg = Config(**built)

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from pcnav.bundled import config_file
-from pcnav.config import Config, _section_from_dict, from_dict, load_config, param
+from pcnav.config import Config, from_dict, load_config, param, section_from_dict
 from pcnav.errors import ConfigError, PcnavError, critical_section
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.sweep import run_sweep, validate
@@ -98,7 +98,7 @@ def load_study(path: str | Path, overrides: list = (),
     if isinstance(section, dict):
         section = {**section, **(rl_overrides or {})}
     try:
-        rl = _section_from_dict(RLConfig, section, "rl")
+        rl = section_from_dict(RLConfig, section, "rl")
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
     budgets = cfg.protocol.budgets
