@@ -13,7 +13,13 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import described, integer, parse_workers, results_folder
+from pcnav.cli.options import (
+    add_study_options,
+    described,
+    integer,
+    parse_workers,
+    results_folder,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,15 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--steps", metavar="S", help="protocol (b)'s env-step cap (rl.steps)")
     parser.add_argument("--trials", metavar="T", help="pcnav's trials per maze "
                         "(protocol.trials)")
-    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
     parser.add_argument("--workers", metavar="W", default="1",
                         help="worker processes (default 1)")
-    parser.add_argument("--set", action="append", default=[], dest="overrides",
-                        metavar="SECTION.KEY=VALUE", help="override any experiment config "
-                        "value (repeatable)")
-    parser.add_argument("--tables-only", action="store_true",
-                        help="run nothing: write the table and figure from stored results")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_study_options(parser)
     parser.set_defaults(func=compare_rl)
 
 

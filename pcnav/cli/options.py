@@ -64,18 +64,23 @@ def results_folder(out: str | None, config: str | Path) -> Path:
     return Path(out) if out else Path("results") / Path(config).stem
 
 
-def add_variant_sweep_options(parser: argparse.ArgumentParser, variant: str) -> None:
-    """The options of the commands that run one sweep per variant of a config."""
+def add_study_options(parser: argparse.ArgumentParser) -> None:
+    """--out, --set, --tables-only and --no-progress, as every study command has them."""
     parser.add_argument("--out", help="results folder (default: results/<config stem>)")
-    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
-    parser.add_argument("--trials", help=f"trials per world, budget and {variant} "
-                        "(protocol.trials)")
     parser.add_argument("--set", action="append", default=[], dest="overrides",
                         metavar="SECTION.KEY=VALUE", help="override any config value "
                         "(repeatable)")
     parser.add_argument("--tables-only", action="store_true",
                         help="run nothing: write the table and figure from stored results")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_variant_sweep_options(parser: argparse.ArgumentParser, variant: str) -> None:
+    """The options of the commands that run one sweep per variant of a config."""
+    parser.add_argument("--workers", help="local worker processes (default: number of cores)")
+    parser.add_argument("--trials", help=f"trials per world, budget and {variant} "
+                        "(protocol.trials)")
+    add_study_options(parser)
 
 
 def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list, *,
