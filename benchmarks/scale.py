@@ -8,8 +8,9 @@ arena S times larger in each direction (default 4: 8.8 m x 12 m) with W walls (d
 spacing (8,393 for S = 4). For each: the path matrix's construction (once per trial),
 the online loop with learning (kinematic point robot, compiled learner step, N
 actions; mask + move alone as its ceiling), a replay phase of B events on the path
-matrix those actions learned (its tables included; also timed alone), and the bytes
-of the learner's and path matrix's arrays; the process's peak RSS last. Ratios: small /
+matrix those actions learned (its tables included; also timed alone), the bytes of
+the learner's and path matrix's arrays and of the replay kernel's packed tables
+(V and Q aside); the process's peak RSS last. Ratios: small /
 large (1 = flat).
 CPU time of the process, as the other benchmarks.
 """
@@ -21,11 +22,13 @@ import json
 import resource
 import time
 
+import numpy as np
 from online import mask_move_actions_per_second, online_actions_per_second
 
 from pcnav.config import Config, WorldConfig
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import replay, replay_tables
+from pcnav.core.replay_kernel import packed_tables
 from pcnav.core.strategies import new_path_matrix
 from pcnav.sim.worldgen import generate_world
 
@@ -48,8 +51,9 @@ def measure(cfg: Config, world, actions: int, budget: int) -> dict:
     online, learned = online_actions_per_second(world, cfg, actions, True, cells)
     learner, path_matrix = learned["learner"], learned["path_matrix"]
     t0 = time.process_time()
-    replay_tables(path_matrix, cells, world.goal, cfg.replay.threshold)
+    tables = replay_tables(path_matrix, cells, world.goal, cfg.replay.threshold)
     tables_seconds = time.process_time() - t0
+    packed = packed_tables(tables, np.ones((len(cells), 8), dtype=bool))
     t0 = time.process_time()
     stats = replay(path_matrix, cells, learner, world.goal, budget, cfg.replay, 1,
                    cfg.robot.step)
@@ -64,7 +68,8 @@ def measure(cfg: Config, world, actions: int, budget: int) -> dict:
             "replay_events_per_s": stats.events / replay_seconds,
             "replay_tables_seconds": tables_seconds,
             "replay_mean_sequence_length": stats.mean_sequence_length,
-            "learner_and_path_matrix_mb": sum(a.nbytes for a in arrays) / 2**20}
+            "learner_and_path_matrix_mb": sum(a.nbytes for a in arrays) / 2**20,
+            "replay_kernel_tables_mb": sum(a.nbytes for a in packed[:-1]) / 2**20}
 
 
 def main() -> None:

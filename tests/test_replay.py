@@ -19,7 +19,8 @@ from pcnav.core.kernels import next_uniform, seed_state, uniform_reference, xosh
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import replay, replay_reference, replay_tables
-from pcnav.core.replay_kernel import keep_thresholds
+from pcnav.core import replay_kernel
+from pcnav.core.replay_kernel import keep_thresholds, packed_tables
 
 RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
 
@@ -219,6 +220,48 @@ def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound):
     assert ks.ends["loop"] > 0 and ks.ends["goal"] > 0
     assert len(set(np.diff(cells.centre_activations().indptr))) > 1  # rows of several lengths
     assert (np.abs(ka.Q).max() == bound) if bound else (np.abs(ka.Q).max() > 0.05)
+
+
+def test_packed_tables_hold_every_weight_and_pair(random_walk):
+    cells, matrix, goal = random_walk
+    tables = replay_tables(matrix, cells, goal, ReplayConfig().threshold)
+    free = np.ones((len(cells), 8), dtype=bool)
+    packed = packed_tables(tables, free)
+    width, lengths = int(packed.width), np.diff(tables.act_ptr)
+    assert packed.act_code.dtype == np.uint16  # a grid: few distinct weights
+    for i in range(len(cells)):
+        row = slice(i * width, i * width + lengths[i])
+        lo, hi = tables.act_ptr[i], tables.act_ptr[i + 1]
+        assert np.array_equal(packed.weights[packed.act_code[row]], tables.act_p[lo:hi])
+        assert np.array_equal(packed.act_idx[row], tables.act_idx[lo:hi])
+        assert packed.cell[i] >> np.uint64(56) == lengths[i]
+    targets = packed.slot[1::2] & np.uint64(2**27 - 1)  # the kept outcomes
+    assert np.array_equal(targets, tables.targets)
+
+
+def test_packed_tables_refuse_what_their_fields_cannot_hold(random_walk, monkeypatch):
+    cells, matrix, goal = random_walk
+    tables = replay_tables(matrix, cells, goal, ReplayConfig().threshold)
+    monkeypatch.setattr(replay_kernel, "_COUNT_BITS", 2)
+    with pytest.raises(ValueError, match="pairs from one cell, more than its 2-bit field"):
+        packed_tables(tables, np.ones((len(cells), 8), dtype=bool))
+
+
+def test_kernel_with_32_bit_weight_codes_equals_reference(random_walk, monkeypatch):
+    # An irregular layout can have more than 2^16 distinct weights: the codes are then
+    # uint32, the same kernel compiled for them.
+    cells, matrix, goal = random_walk
+    wide = replay_kernel.packed_tables
+    monkeypatch.setattr(replay_kernel, "packed_tables", lambda tables, free: wide(
+        tables, free)._replace(act_code=wide(tables, free).act_code.astype(np.uint32)))
+    results = []
+    for fn in (replay, replay_reference):
+        ac = ActorCritic(len(cells), LearningConfig())
+        ac.V[:] = np.linspace(0, 0.5, len(cells))
+        fn(matrix, cells, ac, goal, 5_000, ReplayConfig(actor_bound=0.05), 9)
+        results.append(ac)
+    assert np.array_equal(results[0].V, results[1].V)
+    assert np.array_equal(results[0].Q, results[1].Q)
 
 
 def test_the_kernels_draw_is_the_references():
