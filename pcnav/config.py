@@ -1,8 +1,8 @@
 """Typed configuration: every default (docs/model.md section 10) lives here, and only here.
 
-A config file is TOML with one table per section below (``[learning]``, ``[replay]``, ...)
-and those of :data:`STUDY_SECTIONS`. Every key is optional; unknown keys, wrong types and
-values out of range are errors naming the file and the key. Units: m, rad, actions, events.
+A config file is TOML, a table per section below (``[learning]``, ...; a study's own section of
+:data:`STUDY_SECTIONS` for its command only). Every key is optional; unknown keys, wrong types
+and values out of range are errors naming the file and the key. Units: m, rad, actions, events.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pcnav.bundled import config_file, world_file
 from pcnav.errors import ConfigError
 from pcnav.files import tomllib
 
-STUDY_SECTIONS = ("rl",)  # sections their study reads and checks (pcnav.studies.compare_rl)
+STUDY_SECTIONS = {"rl": "pcnav compare-rl"}  # section -> the command that reads and checks it
 
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
@@ -319,25 +319,25 @@ def section_from_dict(cls: type, data: Any, where: str) -> Any:
 
 
 def from_dict(data: dict[str, Any], source: str = "<config>",
-              origins: typing.Mapping[str, str] | None = None) -> Config:
-    """Build a Config from nested dicts and check the rules between its keys
-    (pcnav.rules); errors are prefixed by ``source`` and by the ``origins`` (``section.key``
-    -> the command-line text that set it) of the keys they name."""
+              origins: typing.Mapping[str, str] | None = None, study: str | None = None) -> Config:
+    """Build a Config from nested dicts and check the rules between its keys (pcnav.rules);
+    errors are prefixed by ``source`` and by the ``origins`` (``section.key`` -> the
+    command-line text that set it) of the keys they name. study: the STUDY_SECTIONS section
+    the caller reads itself (skipped; any other is an error)."""
     sections = {f.name: f for f in dataclasses.fields(Config)}
-    unknown = sorted(set(data) - set(sections) - set(STUDY_SECTIONS))
+    unknown = sorted(set(data) - set(sections) - {study})
     if unknown:
-        raise ConfigError(f"{source}: unknown section [{unknown[0]}] "
-                          f"(known: {', '.join(sections)})")
+        reader = STUDY_SECTIONS.get(unknown[0])
+        raise ConfigError(f"{source}: " + (f"[{unknown[0]}] is read by {reader} only" if reader
+                          else f"unknown section [{unknown[0]}] (known: {', '.join(sections)})"))
     hints, built = typing.get_type_hints(Config), {}
-    for name, value in ((k, v) for k, v in data.items() if k not in STUDY_SECTIONS):
+    for name, value in ((k, v) for k, v in data.items() if k != study):
         try:
             built[name] = section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
-    cfg = Config(**built)
     from pcnav.rules import check_rules  # the rules read Config's sections
-
-    check_rules(cfg, source, origins or {})
+    check_rules(cfg := Config(**built), source, origins or {})
     return cfg
 
 
@@ -354,12 +354,12 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     return section, name, value
 
 
-def load_config(path: str | Path | None,
-                overrides: typing.Iterable[str | tuple] = ()) -> Config:
+def load_config(path: str | Path | None, overrides: typing.Iterable[str | tuple] = (),
+                study: str | None = None) -> Config:
     """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
-    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of
-    values a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named
-    by errors). Both are checked like values in the file.
+    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of values
+    a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named by
+    errors), checked like values in the file. study: as in from_dict.
 
     ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
     in ``[protocol].worlds`` are resolved against the config file's folder, so a config
@@ -396,5 +396,5 @@ def load_config(path: str | Path | None,
         if not isinstance(data.setdefault(section, {}), dict):
             raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
-    return from_dict(data, source, origins)
+    return from_dict(data, source, origins, study)
 

@@ -49,6 +49,7 @@ def test_relative_worlds_resolve_against_config_folder(tmp_path):
 @pytest.mark.parametrize("text, needle", [
     ("[replay]\nthreshhold = 1\n", "replay.threshhold: unknown key"),
     ("[replays]\n", "unknown section [replays]"),
+    ("[rl]\nsteps = 5\n", "[rl] is read by pcnav compare-rl only"),  # a study's own section
     ("[protocol]\ntrials = 0\n", "protocol.trials: must be >= 1"),
     ("[protocol]\nbudgets = [0, -5]\n", "protocol.budgets: must be >= 0"),
     ("[protocol]\ntrials = 'many'\n", "protocol.trials: must be an integer"),

@@ -92,7 +92,7 @@ def load_study(path: str | Path, overrides: list = (),
                rl_overrides: dict | None = None) -> tuple[Config, RLConfig]:
     """The experiment config (with ``overrides``, as load_config) and its ``[rl]`` section
     (with ``rl_overrides``: key -> value), checked like any config section."""
-    cfg = load_config(path, overrides)
+    cfg = load_config(path, overrides, study="rl")
     source = config_file(path)
     section = tomllib.loads(source.read_text(encoding="utf-8")).get("rl", {})
     if isinstance(section, dict):
