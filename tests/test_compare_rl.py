@@ -38,11 +38,11 @@ def tiny(tmp_path):
 
 
 def world_path(config):
-    return load_config(config).protocol.worlds[0]
+    return load_config(config, study="rl").protocol.worlds[0]
 
 
 def test_the_start_schedule_runs_its_segments_in_order_and_truncates_at_their_ends(tiny):
-    cfg = load_config(tiny)
+    cfg = load_config(tiny, study="rl")
     env = rl_agent.make_env(world_path(tiny), cfg, [(1, 3), (2, 2), (3, 1)])
     episodes = []
     for _ in range(3):
@@ -86,7 +86,7 @@ def scripted(actions):
 
 
 def test_a_known_trajectory_scores_its_hand_computed_extra_step_ratio(tiny):
-    cfg = load_config(tiny)
+    cfg = load_config(tiny, study="rl")
     path = world_path(tiny)
     session = Session(cfg)
     route = session.optimal_paths(path)[1]  # from start 2
@@ -188,6 +188,8 @@ def test_the_rl_section_is_checked_like_any_section(tiny):
     tiny.write_text(tiny.read_text() + "bogus = 1\n")
     with pytest.raises(ConfigError, match=r"tiny.toml: rl.bogus: unknown key"):
         load_study(tiny)
-    assert load_config(tiny).protocol.budgets == [1000]  # pcnav run ignores [rl]
+    assert load_config(tiny, study="rl").protocol.budgets == [1000]
+    with pytest.raises(ConfigError, match=r"tiny.toml: \[rl\] is read by pcnav compare-rl only"):
+        load_config(tiny)  # pcnav run, pcnav config, ...
     cfg, rl = load_study("compare_rl")  # the bundled study
     assert cfg.protocol.budgets == [16_000_000] and rl.steps % rl.eval_every == 0
