@@ -13,13 +13,13 @@ import pytest
 from scripted import BOUNDARY, FAR, isolated, random_walk_matrix
 
 from pcnav.config import LearningConfig, PlaceCellConfig, ReplayConfig
+from pcnav.core import replay_kernel
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.alias import alias_table_reference
 from pcnav.core.kernels import next_uniform, seed_state, uniform_reference, xoshiro_next
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import replay, replay_reference, replay_tables
-from pcnav.core import replay_kernel
 from pcnav.core.replay_kernel import keep_thresholds, packed_tables
 
 RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
