@@ -7,10 +7,11 @@ from sweep_helpers import TINY_CONFIG, write_tiny_experiment
 
 from pcnav import bundled
 from pcnav.cli.main import main
-from pcnav.config import load_config
+from pcnav.config import STUDY_SECTIONS, load_config
 from pcnav.errors import ConfigError
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session
+from pcnav.files import tomllib
 
 DYNAMIC = ["--motion", "dynamic", "--set", "robot.shape=body"]
 
@@ -79,7 +80,8 @@ def test_a_broken_rule_is_one_line_exit_2_and_no_results_folder(
 
 def test_every_bundled_config_keeps_the_rules_and_the_hints_name_bundled_configs():
     for path in bundled.configs().values():
-        load_config(path)
+        sections = tomllib.loads(path.read_text(encoding="utf-8"))
+        load_config(path, study=next((s for s in STUDY_SECTIONS if s in sections), None))
     cfg = load_config("table1_dynamic")
     assert (cfg.robot.motion, cfg.robot.shape) == ("dynamic", "body")
     assert cfg.robot.body_radius == 0.05
