@@ -185,6 +185,10 @@ def test_every_unit_is_planned_once(tiny):
 
 
 def test_the_rl_section_is_checked_like_any_section(tiny):
+    cfg, rl = load_study(tiny, ["rl.seeds=1", "protocol.trials=1"], {"steps": 256})
+    assert (rl.seeds, rl.steps, cfg.protocol.trials) == (1, 256, 1)  # --set reaches [rl]
+    with pytest.raises(ConfigError, match=r"tiny.toml: rl.seed: unknown key"):
+        load_study(tiny, ["rl.seed=1"])
     tiny.write_text(tiny.read_text() + "bogus = 1\n")
     with pytest.raises(ConfigError, match=r"tiny.toml: rl.bogus: unknown key"):
         load_study(tiny)

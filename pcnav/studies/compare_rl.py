@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from pcnav.bundled import config_file
-from pcnav.config import Config, from_dict, load_config, param, section_from_dict
+from pcnav.config import Config, from_dict, load_config, param, parse_override, section_from_dict
 from pcnav.errors import ConfigError, PcnavError, critical_section
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.sweep import run_sweep, validate
@@ -91,12 +91,15 @@ class Unit:
 def load_study(path: str | Path, overrides: list = (),
                rl_overrides: dict | None = None) -> tuple[Config, RLConfig]:
     """The experiment config (with ``overrides``, as load_config) and its ``[rl]`` section
-    (with ``rl_overrides``: key -> value), checked like any config section."""
-    cfg = load_config(path, overrides, study="rl")
+    (with the overrides' ``--set rl.key=value`` texts, then ``rl_overrides``: key -> value),
+    checked like any config section."""
+    rl_sets = [o for o in overrides if isinstance(o, str) and parse_override(o)[0] == "rl"]
+    cfg = load_config(path, [o for o in overrides if o not in rl_sets], study="rl")
     source = config_file(path)
     section = tomllib.loads(source.read_text(encoding="utf-8")).get("rl", {})
     if isinstance(section, dict):
-        section = {**section, **(rl_overrides or {})}
+        section = {**section, **{key: value for _, key, value in map(parse_override, rl_sets)},
+                   **(rl_overrides or {})}
     try:
         rl = section_from_dict(RLConfig, section, "rl")
     except ConfigError as err:
