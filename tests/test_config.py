@@ -103,3 +103,15 @@ def test_pcnav_config_prints_a_config_that_loads_back(tmp_path, capsys):
         None, ["replay.threshold=0.002"]).to_dict() | {"protocol": None}
     assert main(["config", str(tmp_path / "absent.toml")]) == 2
     assert "absent.toml: no such file" in capsys.readouterr().err
+
+
+def test_pcnav_config_prints_a_study_config_with_its_section(tmp_path, capsys):
+    from pcnav.cli.main import main
+    from pcnav.studies.compare_rl import load_study
+
+    assert main(["config", "compare_rl", "--set", "rl.seeds=2"]) == 0
+    printed = capsys.readouterr().out
+    assert "[rl]  # The ``[rl]`` section of a compare-rl config" in printed
+    path = tmp_path / "printed.toml"
+    path.write_text(printed)
+    assert load_study(path) == load_study("compare_rl", ["rl.seeds=2"])

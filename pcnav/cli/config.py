@@ -1,16 +1,19 @@
 """``pcnav config [CONFIG.toml] [--set section.key=value]...``: print the resolved config.
 
 The output is itself a valid config file: every key, its value (the default unless
-the file or a --set changes it) and what it means, in metres, radians and events.
+the file or a --set changes it) and what it means, in metres, radians and events. A
+compare-rl config is printed with its [rl] section, resolved as compare-rl reads it.
 """
 
 from __future__ import annotations
 
 import argparse
 
+from pcnav.bundled import config_file
 from pcnav.cli.options import described
 from pcnav.config import load_config
 from pcnav.experiment.records import to_toml
+from pcnav.files import tomllib
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,5 +26,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(to_toml(load_config(args.config, args.overrides)), end="")
+    if args.config is not None and "rl" in _sections(args.config):
+        from pcnav.studies.compare_rl import load_study
+
+        cfg, rl = load_study(args.config, args.overrides)
+        print(to_toml(cfg, {"rl": rl}), end="")
+    else:
+        print(to_toml(load_config(args.config, args.overrides)), end="")
     return 0
+
+
+def _sections(path: str) -> dict:
+    """The file's top-level tables ({} if it cannot be read: load_config then says why)."""
+    try:
+        return tomllib.loads(config_file(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
+        return {}

@@ -6,7 +6,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import typing
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -88,16 +87,16 @@ def write_run_config(cfg: Config, folder: str | Path) -> Path:
     return path
 
 
-def to_toml(cfg: Config | None = None) -> str:
-    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning."""
+def to_toml(cfg: Config | None = None, studies: dict | None = None) -> str:
+    """``cfg`` (default: all defaults) as a TOML config file, each key with its meaning;
+    then ``studies``' sections (name -> the section's dataclass, e.g. compare-rl's [rl])."""
     cfg = cfg or Config()
-    data = cfg.to_dict()
+    sections = [(f.name, getattr(cfg, f.name)) for f in dataclasses.fields(Config)]
     lines = []
-    for section in dataclasses.fields(Config):
-        cls = typing.get_type_hints(Config)[section.name]
-        lines.append(f"[{section.name}]  # {cls.__doc__.strip().splitlines()[0]}")
-        for f in dataclasses.fields(cls):
-            lines.append(f"{f.name} = {json.dumps(data[section.name][f.name])}  "
-                         f"# {f.metadata['doc']}")
+    for name, section in sections + list((studies or {}).items()):
+        lines.append(f"[{name}]  # {type(section).__doc__.strip().splitlines()[0]}")
+        values = json.loads(json.dumps(dataclasses.asdict(section)))
+        for f in dataclasses.fields(section):
+            lines.append(f"{f.name} = {json.dumps(values[f.name])}  # {f.metadata['doc']}")
         lines.append("")
     return "\n".join(lines)
