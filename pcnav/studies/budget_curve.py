@@ -109,6 +109,8 @@ def curve_markdown(rows: list[dict]) -> str:
 
 def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     """Median extra step ratio against budget for one world, with interquartile bands."""
+    from matplotlib.ticker import NullLocator
+
     from pcnav.report.plots import label_log_ratio_axis, new_axes
 
     fig, ax = new_axes(fig, ax, size=(6.0, 4.2))
@@ -123,12 +125,14 @@ def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
         ax.plot(x, [r["median"] for r in line], "o-", color=color, label=strategy, markersize=4)
         ax.fill_between(x, [r["q1"] for r in line], [r["q3"] for r in line], color=color,
                         alpha=0.15, linewidth=0)
-    ax.axhline(NEAR_OPTIMAL, color="grey", linestyle=":", linewidth=1)
+    ax.axhline(NEAR_OPTIMAL, color="grey", linestyle=":", linewidth=1,
+               label=f"near-optimal (<= {NEAR_OPTIMAL})")
     ax.set_xscale("log")
     ax.set_yscale("log")
     label_log_ratio_axis(ax.yaxis)
     ticks = [zero_at] + positive
     ax.set_xticks(ticks, ["0"] + [format_budget(b) for b in positive])
+    ax.xaxis.set_minor_locator(NullLocator())  # the axis is broken between 0 and the first
     ax.set_xlabel("replay budget RB (events between two episodes)")
     ax.set_ylabel("extra step ratio, episodes 2-4 (median, IQR)")
     ax.set_title(world)
