@@ -132,7 +132,7 @@ def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     label_log_ratio_axis(ax.yaxis)
     ticks = [zero_at] + positive
     ax.set_xticks(ticks, ["0"] + [format_budget(b) for b in positive])
-    ax.xaxis.set_minor_locator(NullLocator())  # the axis is broken between 0 and the first
+    ax.xaxis.set_minor_locator(NullLocator())  # no scale between 0 and the first budget
     ax.set_xlabel("replay budget RB (events between two episodes)")
     ax.set_ylabel("extra step ratio, episodes 2-4 (median, IQR)")
     ax.set_title(world)
