@@ -251,15 +251,21 @@ def test_kernel_with_32_bit_weight_codes_equals_reference(random_walk, monkeypat
     # An irregular layout can have more than 2^16 distinct weights: the codes are then
     # uint32, the same kernel compiled for them.
     cells, matrix, goal = random_walk
-    wide = replay_kernel.packed_tables
-    monkeypatch.setattr(replay_kernel, "packed_tables", lambda tables, free: wide(
-        tables, free)._replace(act_code=wide(tables, free).act_code.astype(np.uint32)))
+    narrow, calls = replay_kernel.packed_tables, []
+
+    def uint32_codes(tables, free):
+        calls.append(1)
+        packed = narrow(tables, free)
+        return packed._replace(act_code=packed.act_code.astype(np.uint32))
+
+    monkeypatch.setattr(replay_kernel, "packed_tables", uint32_codes)
     results = []
     for fn in (replay, replay_reference):
         ac = ActorCritic(len(cells), LearningConfig())
         ac.V[:] = np.linspace(0, 0.5, len(cells))
         fn(matrix, cells, ac, goal, 5_000, ReplayConfig(actor_bound=0.05), 9)
         results.append(ac)
+    assert calls == [1]  # the kernel ran on uint32 codes
     assert np.array_equal(results[0].V, results[1].V)
     assert np.array_equal(results[0].Q, results[1].Q)
 
