@@ -105,7 +105,7 @@ def criterion_row(maze: str, start: int, protocol: str, curves: list[list[dict]]
 
 def compare_rows(out_dir: Path, cfg: Config, rl: RLConfig) -> list[dict]:
     """The table's rows of every maze stored under ``out_dir``."""
-    units = [u for u in stored_units(out_dir, identity(cfg, rl)).values()]
+    units = list(stored_units(out_dir, identity(cfg, rl)).values())
     by_group = group_rows(units, lambda u: (u["unit"]["maze"], u["unit"]["protocol"]))
     database = out_dir / "pcnav" / "results.sqlite"
     episodes = []
