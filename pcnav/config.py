@@ -124,10 +124,11 @@ class RobotConfig:
     body_radius: float = param(0.05, "radius of the robot body's footprint (m)", min=0.0)
     margin: float = param(0.02, "free distance kept beyond the step and the footprint (m)",
                           min=0.0)
+    side_margin: float = param(0.02, "'body': free distance kept beside the body along a move "
+                               "(m): the mask's corridor is +-(body_radius + side_margin)", min=0.0)
     footprint_rays: int = param(
-        15, "'body': parallel rays per heading, spread over +-(body_radius + margin); 15 "
-        "keeps them 10 mm apart, no wider than a wall, so no wall end slips between them",
-        min=2)
+        15, "'body': parallel rays per heading, spread over the corridor; 15 keeps them at "
+        "most 10 mm apart, no wider than a wall, so no wall end slips between them", min=2)
     # Sensing and the scene (the robot's dimensions and masses live in its URDF, robots/).
     ray_range: float = param(0.25, "length of the mask's rays; farther walls read as this (m)",
                              min=0.0)
@@ -152,11 +153,9 @@ class RobotConfig:
         0.002, "Bullet keeps a contact point until the bodies move this far apart at it (m); "
         "Bullet's 0.02 keeps up to 4 stale points under a rolling wheel, whose friction "
         "fights the wheel's own; one setting for all clients of a process", min=0.0)
-    wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)",
-                                min=0.0)
+    wheel_torque: float = param(0.05, "torque limit of each wheel's velocity motor (N m)", min=0.0)
     max_speed: float = param(0.4, "top forward speed while driving (m/s)", min=0.0)
-    max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)",
-                                    min=0.0)
+    max_acceleration: float = param(3.0, "forward acceleration and braking limit (m/s^2)", min=0.0)
     max_turn_rate: float = param(12.0, "top turn rate (rad/s)", min=0.0)
     max_turn_acceleration: float = param(
         120.0, "turn acceleration and braking limit (rad/s^2); the wheels then push 1.3 N "

@@ -103,9 +103,12 @@ class Footprint:
     rays: number of parallel rays per heading, evenly spread over [-radius, radius].
 
     The disc's front edge at lateral offset s lies sqrt(radius^2 - s^2) ahead of its
-    centre, so a ray at offset s needs that much (not the full radius) beyond the
-    step: the mask then checks exactly the area the disc sweeps. A move that was free
-    is always free to undo, so the robot can never walk into a pocket it cannot leave.
+    centre, so a ray at offset s needs clearance - radius + sqrt(radius^2 - s^2) (not
+    the full clearance) beyond the step: the mask then checks exactly the area the disc
+    sweeps, pushed clearance - radius ahead. With clearance = radius a move that was
+    free is always free to undo (it sweeps the same capsule), so the robot can never
+    walk into a pocket it cannot leave; with a narrower disc it can, and then takes the
+    move with the most room (pcnav.sim.simulator).
     """
 
     radius: float
@@ -114,16 +117,18 @@ class Footprint:
 
     @classmethod
     def of(cls, robot: RobotConfig) -> Footprint:
-        """The point robot (clearance = margin) or the body (clearance = radius + margin).
+        """The point robot (clearance = margin) or the body (clearance = body_radius +
+        margin ahead, rays over +-(body_radius + side_margin) across).
 
-        The body's rays span +-(body_radius + margin), so the robot keeps ``margin`` of
-        sideways clearance as well as ahead: a small heading error while driving then
-        cannot bring its side onto a wall that runs just outside its footprint.
+        ``side_margin`` is the sideways clearance kept along a move: with the default
+        (= margin) a heading error while driving cannot bring the body's side onto a wall
+        that runs just outside its footprint; with 0 the corridor is the body's own width,
+        and the robot rounds wall tips as closely as its body allows.
         """
         if robot.shape == "point":
             return cls(radius=0.0, clearance=robot.margin, rays=1)
-        reach = robot.body_radius + robot.margin
-        return cls(radius=reach, clearance=reach, rays=robot.footprint_rays)
+        return cls(radius=robot.body_radius + robot.side_margin,
+                   clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)
 
     def offsets(self) -> np.ndarray:
         """(R,) lateral offsets of the rays from the robot's centre line (m)."""

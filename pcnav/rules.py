@@ -94,7 +94,8 @@ def _mask_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
             needed_rays = (f"robot.footprint_rays must be >= "
                            f"{math.ceil(2.0 * footprint.radius / thickness - 1e-9) + 1}"
                            if thickness > 0.0 else "walls need a thickness")
-            yield (("robot.footprint_rays", *reach_keys, "world.wall_thickness"),
+            yield (("robot.footprint_rays", "robot.body_radius", "robot.side_margin",
+                    "world.wall_thickness"),
                    f"the footprint's rays lie {gap * 1000:.3g} mm apart, farther than a wall "
                    f"is thick ({thickness * 1000:g} mm), so a wall end could slip between "
                    f"them: {needed_rays}")

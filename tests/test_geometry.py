@@ -45,6 +45,25 @@ def test_disc_setbacks_by_hand():
     assert free_distances(np.zeros(2), edges, body, 5.0)[0] == pytest.approx(0.17)
 
 
+def test_side_margin_sets_the_corridor_by_hand():
+    wide = Footprint.of(RobotConfig(shape="body"))
+    narrow = Footprint.of(RobotConfig(shape="body", side_margin=0.0))
+    assert (wide.radius, wide.clearance) == pytest.approx((0.07, 0.07))
+    assert (narrow.radius, narrow.clearance) == pytest.approx((0.05, 0.07))
+    # a wall end 0.1 m ahead reaching to 0.055 m left of the centre line: the corridor
+    # of +-0.07 m meets it (the ray at 0.06 m: 0.1 + 0.07 - sqrt(0.07^2 - 0.06^2) < 0.15),
+    # the body's own width of +-0.05 m passes beside it
+    edges = wall_edges(np.array([[0.1, 0.055, 0.1, 1.0]]), 0.0)
+    free_wide = free_distances(np.zeros(2), edges, wide, 5.0)[0]
+    assert free_wide == pytest.approx(0.1 + 0.07 - np.sqrt(0.07**2 - 0.06**2))
+    assert not action_mask([free_wide], 0.08, wide.clearance)[0]
+    assert free_distances(np.zeros(2), edges, narrow, 5.0)[0] == pytest.approx(5.0)
+    # straight ahead the narrow corridor still keeps the full clearance: 0.08 + 0.07
+    edges = wall_edges(np.array([[0.149, -1.0, 0.149, 1.0]]), 0.0)
+    assert not action_mask(free_distances(np.zeros(2), edges, narrow, 5.0), 0.08,
+                           narrow.clearance)[0]
+
+
 def test_a_free_move_of_the_body_can_always_be_undone():
     """The disc-sweep rule: no pocket the body can walk into and not leave. (The paper's
     point robot has no such guarantee: it needs 0.02 m beyond the step, also behind.)"""

@@ -175,12 +175,14 @@ def test_a_cornered_robot_gets_the_action_with_the_most_room_and_drives_only_tha
 
 
 def test_the_kinematic_body_trial_that_once_ended_cornered_runs_through():
-    """Kinematic body robot, M104, RB = 0, trial 34 of experiments/table1_dynamic.toml:
-    in episode 2, 0.6 mm from the arena's west wall, PyBullet's ray along that wall
-    reported a hit at distance 0, so no action was free and the sweep stopped on 'no
-    free action'. The robot now takes the action with the most room."""
-    cfg = load_config(REPO / "experiments" / "table1_dynamic.toml").replace(
-        "robot", motion="kinematic")
+    """Kinematic body robot, M104, RB = 0, trial 34 of experiments/table1_dynamic.toml as it
+    then was (the settings below): in episode 2, 0.6 mm from the arena's west wall,
+    PyBullet's ray along that wall reported a hit at distance 0, so no action was free and
+    the sweep stopped on 'no free action'. The robot now takes the action with the most
+    room."""
+    cfg = load_config(REPO / "experiments" / "table1_dynamic.toml", [
+        'learning.familiarity=false', 'learning.inhibitor="footprint"',
+        'replay.free_actions=false', 'robot.side_margin=0.02', 'robot.motion="kinematic"'])
     run = TrialRun(Session(cfg), str(REPO / "worlds" / "M104.toml"), budget=0, trial=34)
     run.episode(0)
     run.replay()

@@ -94,13 +94,14 @@ CLUTTERED_SEEDS = (3, 5, 11)
 """Worlds of 20 walls, 300 random free actions each (the 2,000-action run: see the README)."""
 
 
-@pytest.fixture(scope="module")
-def cluttered_runs():
-    """Per seed: contacts and poses of 300 random free dynamic actions among 20 walls."""
+@pytest.fixture(scope="module", params=[0.02, 0.0], ids=["side_margin=0.02", "side_margin=0"])
+def cluttered_runs(request):
+    """Per seed: contacts and poses of 300 random free dynamic actions among 20 walls, with
+    the default corridor and with one exactly as wide as the body."""
     runs = []
     for seed in CLUTTERED_SEEDS:
         world = cluttered_world(20, seed=seed)
-        with Simulator(world, DYNAMIC) as sim:
+        with Simulator(world, replace(DYNAMIC, side_margin=request.param)) as sim:
             sim.reset(free_positions(world, 1, 0.1, seed=seed)[0])
             runs.append(random_free_actions(sim, 300, np.random.default_rng(seed)))
     return runs
@@ -120,7 +121,7 @@ def test_odometry_drift_stays_small(cluttered_runs):
         heading = np.abs([angle_error(a, b) for a, b in zip(poses[:, 2], poses[:, 5],
                                                              strict=True)])
         assert drift[0] == 0.0 and heading[0] == 0.0
-        assert 0.0 < drift[-1] < 0.05  # dead reckoning drifts, slowly (about 1 cm here)
+        assert 0.0 < drift[-1] < 0.08  # dead reckoning drifts, slowly (1.5-6 cm here)
         assert np.degrees(heading.max()) < 5.0
 
 

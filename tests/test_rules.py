@@ -44,7 +44,7 @@ DYNAMIC = ["--motion", "dynamic", "--set", "robot.shape=body"]
      "tiny.toml: protocol.trials: 1e+20 does not fit in 64 bits"),
     (TINY_CONFIG, ["--set", "protocol.max_actions=1e19"], "protocol.max_actions: 1e+19"),
     (TINY_CONFIG, ["--set", "robot.shape=body", "--set", "robot.body_radius=0.1"],
-     "robot.footprint_rays, robot.body_radius, robot.margin, world.wall_thickness: the "
+     "robot.footprint_rays, robot.body_radius, robot.side_margin, world.wall_thickness: the "
      "footprint's rays lie 17.1 mm apart, farther than a wall is thick (10 mm), so a wall end "
      "could slip between them: robot.footprint_rays must be >= 25"),
     (TINY_CONFIG, ["--set", "robot.shape=body", "--set", "world.wall_thickness=0"],
