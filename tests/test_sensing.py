@@ -28,9 +28,9 @@ def banded_free_distances(xy, edges, footprint, max_range, offset=0.0):
     return per_heading.min(axis=0) - BAND, per_heading.max(axis=0) + BAND
 
 
-@pytest.mark.parametrize("shape", ["point", "body"])
-def test_mask_equals_pure_geometry_at_random_free_poses(shape):
-    robot = RobotConfig(shape=shape)
+@pytest.mark.parametrize("shape, side_margin", [("point", 0.02), ("body", 0.02), ("body", 0.0)])
+def test_mask_equals_pure_geometry_at_random_free_poses(shape, side_margin):
+    robot = RobotConfig(shape=shape, side_margin=side_margin)
     footprint = Footprint.of(robot)
     world = cluttered_world(20, seed=7)
     edges = wall_edges(world.segments(), world.wall_thickness)
