@@ -14,8 +14,8 @@
 
 Both use the paper's point robot by default, the robot of Table I (experiments/table1.toml),
 so their minimum actions are the ``optimal_actions`` of its episodes.csv; ``--robot body``
-gives pcnav's differential-drive body (experiments/table1_dynamic.toml). Every output
-names the robot it used.
+gives pcnav's differential-drive body (its default corridor, as in navigate_dynamic.toml).
+Every output names the robot it used.
 """
 
 from __future__ import annotations
