@@ -101,8 +101,11 @@ class ReplayConfig:
         "centres", "next state of a replayed pair i -> j: 'centres' the centre of j (the paper); "
         "'one-step' the point one robot step from p_i along the action (authors' simulator)")
     actor_bound: float = param(
-        0.0, "replay clips the actor weights it changes to [-b, b] (bounded preferences); "
-        "0: unbounded (the paper)", min=0.0)
+        0.0, "replay keeps the actor weights it changes within [-b, b] (bounded preferences), "
+        "by bound_rule; 0: unbounded (the paper)", min=0.0)
+    bound_rule: Literal["clip", "shift"] = param(
+        "clip", "how actor_bound keeps a replayed weight within [-b, b]: 'clip' it; 'shift': "
+        "a weight above b lowers its cell's whole row by the excess (the actions' order kept)")
     free_actions: bool = param(False, "path-matrix replay: an event whose action is blocked at "
                                "its cell's centre (the robot's own mask) teaches the critic only")
     buffer_size: int = param(100_000, "'experience': transitions kept, oldest dropped", min=1)
@@ -122,16 +125,14 @@ class RobotConfig:
         "point", "'point': the paper's point robot; 'body': pcnav's differential-drive body")
     step: float = param(0.08, "distance of one action (m)", min=0.0)
     body_radius: float = param(0.05, "radius of the robot body's footprint (m)", min=0.0)
-    margin: float = param(0.02, "free distance kept beyond the step and the footprint (m)",
-                          min=0.0)
+    margin: float = param(0.02, "free distance kept beyond the step and the body (m)", min=0.0)
     side_margin: float = param(0.02, "'body': free distance kept beside the body along a move "
                                "(m): the mask's corridor is +-(body_radius + side_margin)", min=0.0)
     footprint_rays: int = param(
         15, "'body': parallel rays per heading, spread over the corridor; 15 keeps them at "
         "most 10 mm apart, no wider than a wall, so no wall end slips between them", min=2)
     # Sensing and the scene (the robot's dimensions and masses live in its URDF, robots/).
-    ray_range: float = param(0.25, "length of the mask's rays; farther walls read as this (m)",
-                             min=0.0)
+    ray_range: float = param(0.25, "length of the mask's rays; farther walls read so (m)", min=0.0)
     sensor_height: float = param(0.03, "height of the mask's rays above the floor (m)", min=0.0)
     wall_height: float = param(0.10, "height of the wall boxes in PyBullet (m)", min=0.0)
     point_radius: float = param(
@@ -165,8 +166,7 @@ class RobotConfig:
                                 min=0.0)
     turn_tolerance: float = param(0.005, "turning ends within this odometric heading error (rad)",
                                   min=0.0)
-    drive_tolerance: float = param(0.0002, "driving ends this close to the odometric step (m)",
-                                   min=0.0)
+    drive_tolerance: float = param(0.0002, "driving ends this near the odometric step (m)", min=0.0)
     stop_speed: float = param(0.1, "stopped when both wheels turn slower than this (rad/s)",
                               min=0.0)
     action_timeout: float = param(5.0, "an action is cut off after this simulated time (s)",

@@ -55,6 +55,13 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
         yield (("robot.motion", "robot.body_radius"), "dynamic motion drives the URDF body of "
                f"radius {urdf_dimensions()[2]:g} m: robot.body_radius must be >= "
                f"{urdf_dimensions()[2]:g}, not {robot.body_radius:g} (table1_dynamic uses 0.05)")
+    replay = cfg.replay
+    if replay.bound_rule == "shift" and replay.actor_bound <= 0.0:
+        yield (("replay.bound_rule", "replay.actor_bound"), "the 'shift' rule keeps the actor "
+               "within actor_bound, which is 0 (unbounded): set replay.actor_bound > 0")
+    if replay.bound_rule == "shift" and replay.strategy in ("experience", "prioritized"):
+        yield (("replay.bound_rule", "replay.strategy"), "the 'shift' rule is applied by the "
+               f"path-matrix replay kernel only, not by '{replay.strategy}' replay")
     noisy = [k for k in ("wheel_slip", "encoder_noise", "noise_levels") if getattr(robot, k)]
     if noisy and not dynamic:
         yield ((*(f"robot.{k}" for k in noisy), "robot.motion"), "odometry noise needs "

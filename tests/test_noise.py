@@ -182,7 +182,8 @@ def test_the_kinematic_body_trial_that_once_ended_cornered_runs_through():
     room."""
     cfg = load_config(REPO / "experiments" / "table1_dynamic.toml", [
         'learning.familiarity=false', 'learning.inhibitor="footprint"',
-        'replay.free_actions=false', 'robot.side_margin=0.02', 'robot.motion="kinematic"'])
+        'replay.free_actions=false', 'replay.bound_rule="clip"', 'robot.side_margin=0.02',
+        'robot.motion="kinematic"'])
     run = TrialRun(Session(cfg), str(REPO / "worlds" / "M104.toml"), budget=0, trial=34)
     run.episode(0)
     run.replay()

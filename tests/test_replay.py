@@ -16,7 +16,14 @@ from pcnav.config import LearningConfig, PlaceCellConfig, ReplayConfig
 from pcnav.core import replay_kernel
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.alias import alias_table_reference
-from pcnav.core.kernels import next_uniform, seed_state, uniform_reference, xoshiro_next
+from pcnav.core.kernels import (
+    next_uniform,
+    seed_state,
+    shift_row,
+    shift_row_reference,
+    uniform_reference,
+    xoshiro_next,
+)
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import replay, replay_reference, replay_tables
@@ -201,8 +208,8 @@ def random_walk():
 
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])
 @pytest.mark.parametrize("masked", [False, True])
-@pytest.mark.parametrize("bound", [0.0, 0.05])
-def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound):
+@pytest.mark.parametrize("bound, bound_rule", [(0.0, "clip"), (0.05, "clip"), (0.05, "shift")])
+def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound, bound_rule):
     cells, matrix, goal = random_walk
     learning = LearningConfig(actor_rule=rule)
     free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
@@ -210,8 +217,8 @@ def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound):
     for fn in (replay, replay_reference):
         ac = ActorCritic(len(cells), learning)
         ac.V[:] = np.linspace(0, 0.5, len(cells))  # so that learning happens from the start
-        stats = fn(matrix, cells, ac, goal, 20_000, ReplayConfig(actor_bound=bound), 9,
-                   free=free)
+        cfg = ReplayConfig(actor_bound=bound, bound_rule=bound_rule)
+        stats = fn(matrix, cells, ac, goal, 20_000, cfg, 9, free=free)
         results.append((ac, stats))
     (ka, ks), (ra, rs) = results
     assert ks.events == rs.events == 20_000
@@ -219,7 +226,36 @@ def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound):
     assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
     assert ks.ends["loop"] > 0 and ks.ends["goal"] > 0
     assert len(set(np.diff(cells.centre_activations().indptr))) > 1  # rows of several lengths
-    assert (np.abs(ka.Q).max() == bound) if bound else (np.abs(ka.Q).max() > 0.05)
+    if bound:
+        assert np.abs(ka.Q).max() == pytest.approx(bound, abs=1e-15)
+    else:
+        assert np.abs(ka.Q).max() > 0.05
+
+
+def test_the_shift_rule_by_hand():
+    Q = np.zeros((2, 8))
+    Q[1] = [10.4, 9.5, 0.0, -9.8, 10.0 - 1e-9, -10.0, 3.0, 0.0]  # action 0 just rose past 10
+    shift_row(Q, 1, 10.0)
+    np.testing.assert_allclose(Q[1], [10.0, 9.1, -0.4, -10.0, 9.6 - 1e-9, -10.0, 2.6, -0.4])
+    assert not Q[0].any()  # only the cell's own row
+    row = [-10.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # below the bound: clipped, not shifted
+    shift_row_reference(row, 10.0)
+    assert row == [-10.0] + [0.0] * 7
+
+
+def test_shifting_keeps_the_best_replayed_action_unique(random_walk):
+    """Clipping lets every action that leads up the value gradient reach the bound, so a
+    cell's preferences tie; shifting keeps them in the order replay taught them."""
+    cells, matrix, goal = random_walk
+    ties = {}
+    for bound_rule in ("clip", "shift"):
+        ac = ActorCritic(len(cells), LearningConfig())
+        replay(matrix, cells, ac, goal, 200_000, ReplayConfig(actor_bound=1.0,
+                                                               bound_rule=bound_rule), 9)
+        at_bound = (ac.Q >= 1.0 - 1e-12).sum(axis=1)
+        ties[bound_rule] = int((at_bound >= 2).sum())
+        assert at_bound.max() >= 1  # replay reached the bound
+    assert ties["clip"] > 10 and ties["shift"] == 0
 
 
 def test_packed_tables_hold_every_weight_and_pair(random_walk):

@@ -66,6 +66,13 @@ DYNAMIC = ["--motion", "dynamic", "--set", "robot.shape=body"]
      "robot.drive_tolerance, robot.step: a drive would end before it began"),
     (TINY_CONFIG, [*DYNAMIC, "--set", "robot.action_timeout=0.1"],
      "robot.action_timeout, robot.step, robot.max_speed: an action is cut off"),
+    (TINY_CONFIG, ["--set", "replay.bound_rule=shift"],
+     "replay.bound_rule, replay.actor_bound: the 'shift' rule keeps the actor within "
+     "actor_bound, which is 0 (unbounded): set replay.actor_bound > 0"),
+    (TINY_CONFIG, ["--set", "replay.bound_rule=shift", "--set", "replay.actor_bound=10",
+                   "--set", "replay.strategy=experience"],
+     "replay.bound_rule, replay.strategy: the 'shift' rule is applied by the path-matrix "
+     "replay kernel only, not by 'experience' replay"),
 ])
 def test_a_broken_rule_is_one_line_exit_2_and_no_results_folder(
         tmp_path, capsys, config_text, flags, expected):

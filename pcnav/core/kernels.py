@@ -140,6 +140,26 @@ def state_value_reference(V, ptr, idx, p, row) -> float:
     return v
 
 
+@numba.njit(inline="always")
+def shift_row(Q, k, bound):
+    """The 'shift' bound rule on cell k's actor row after an update (bound > 0): when its
+    largest weight exceeds bound, lower the whole row by the excess (the order of the
+    cell's actions is kept), then raise every weight below -bound to -bound."""
+    excess = Q[k, 0]
+    for b in range(1, 8):
+        excess = max(excess, Q[k, b])
+    excess = max(excess - bound, 0.0)
+    for b in range(8):
+        Q[k, b] = max(Q[k, b] - excess, -bound)
+
+
+def shift_row_reference(row, bound) -> None:
+    """:func:`shift_row` on one actor row (a list of 8), one statement for one."""
+    excess = max(max(row) - bound, 0.0)
+    for b in range(8):
+        row[b] = max(row[b] - excess, -bound)
+
+
 def learn_reference(V, Q, s0, s1, idx, p, a, delta, alpha_v, alpha_q, policy_gradient,
                     bound) -> None:
     """:func:`learn` on Python lists (V: list, Q: list of 8-lists), one statement for one."""

@@ -41,6 +41,7 @@ from pcnav.core.alias import alias_tables
 from pcnav.core.kernels import (
     learn_reference,
     seed_state,
+    shift_row_reference,
     state_value_reference,
     uniform_reference,
 )
@@ -211,7 +212,8 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
                 free = np.ones((path_matrix.n_cells, N_ACTIONS), dtype=np.bool_)
             stats.events, stats.sequences = events_fn(
                 tables, actor_critic, np.asarray(free, dtype=np.bool_), int(budget),
-                int(cfg.max_sequence_events), float(cfg.actor_bound), state, ends)
+                int(cfg.max_sequence_events), float(cfg.actor_bound),
+                cfg.bound_rule == "shift", state, ends)
             stats.ends = dict(zip(END_RULES, (int(e) for e in ends), strict=True))
             stats.mean_sequence_length = stats.events / stats.sequences
     stats.seconds = time.perf_counter() - start
@@ -220,7 +222,7 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
 
 # ------------------------------------------------------ plain-Python reference
 def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
-                      state, ends):
+                      shift, state, ends):
     """The kernel's loop, one statement for one, on Python lists and ints."""
     (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
      startable, next_ptr, next_idx, next_p, next_row) = (t.tolist() for t in tables)
@@ -258,8 +260,13 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
                 delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p,
                                                       next_row[m]) - v_s
             a = actions[m]
+            shifted = shift and bound > 0.0
             learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, a, delta,
-                            alpha_v, alpha_q if free[i][a] else 0.0, policy_gradient, bound)
+                            alpha_v, alpha_q if free[i][a] else 0.0, policy_gradient,
+                            0.0 if shifted else bound)
+            if shifted:
+                for n in range(act_ptr[i], act_ptr[i + 1]):
+                    shift_row_reference(Q[act_idx[n]], bound)
             events += 1
             length += 1
             in_sequence[j] = sequences

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pcnav.core.kernels import TWO_M53, learn, xoshiro_step
+from pcnav.core.kernels import TWO_M53, learn, shift_row, xoshiro_step
 
 END_RULES = ("goal", "loop", "dead_end", "length", "budget")
 """How a sequence can end, in the order of ReplayStats.ends."""
@@ -110,7 +110,7 @@ def keep_thresholds(keep: np.ndarray, slots: np.ndarray) -> np.ndarray:
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, startable, next_ptr,
                    next_idx, next_p, to_centres, V, Q, gamma, alpha_v, alpha_q, policy_gradient,
-                   bound, budget, max_length, state, ends, events, sequences, stop):
+                   bound, shift, budget, max_length, state, ends, events, sequences, stop):
     """The event loop from ``events`` events and ``sequences`` sequences done, until the
     first sequence that ends at or after ``stop`` (<= budget) events; updates V (N + 1,:
     the last entry is the padding's 0), Q, state and ends (5,) in place; returns
@@ -171,14 +171,21 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
                     row_idx[n] = act_idx[a0 + n]
                     row_p[n] = weights[act_code[a0 + n]]
                 learn(V, Q, 0, row_length, row_idx, row_p, a, delta, alpha_v, alpha_a, True,
-                      bound, pi)
+                      0.0 if shift else bound, pi)
+                if shift:
+                    for n in range(row_length):
+                        shift_row(Q, row_idx[n], bound)
             else:  # learn's 'td' rule, its two loops in one
                 g_q = alpha_a * delta
                 g_v = alpha_v * delta
                 for n in range(a0, a0 + row_length):
                     k, p = act_idx[n], weights[act_code[n]]
                     q = Q[k, a] + g_q * p
-                    Q[k, a] = min(max(q, -bound), bound) if bound > 0.0 else q
+                    if shift and abs(q) > bound:
+                        Q[k, a] = q
+                        shift_row(Q, k, bound)
+                    else:
+                        Q[k, a] = min(max(q, -bound), bound) if bound > 0.0 else q
                     V[k] += g_v * p
             events += 1
             length += 1
@@ -199,7 +206,8 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
 
 
 def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bound: float,
-                  state: np.ndarray, ends: np.ndarray, chunk: int) -> tuple[int, int]:
+                  shift: bool, state: np.ndarray, ends: np.ndarray,
+                  chunk: int) -> tuple[int, int]:
     """``budget`` events on ``tables`` (ReplayTables) from the PRNG ``state``, updating
     ac.V / ac.Q, state and ends in place; returns (events, sequences).
 
@@ -220,7 +228,8 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
             events, sequences = _replay_kernel(
                 *packed, tables.startable, *next_table, to_centres, V, ac.Q,
                 float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-                lc.actor_rule == "policy-gradient", bound, budget, max_length, state, ends,
+                lc.actor_rule == "policy-gradient", bound, shift and bound > 0.0, budget,
+                max_length, state, ends,
                 events, sequences, min(budget, events + chunk))
     finally:
         ac.V[:] = V[:-1]
