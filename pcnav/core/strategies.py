@@ -17,7 +17,8 @@ pair and one TD(0) learning update with the online rule.
 Remedies for robots stuck after replay (see pcnav.studies.stuck): ``[replay] transition =
 'one-step'`` makes every path-matrix-based strategy learn from transitions one robot
 step long (s' one step from p_i along the action); ``[replay] actor_bound = b > 0``
-clips every actor weight a replay event changes to [-b, b].
+keeps every actor weight a replay event changes within [-b, b], by clipping it or (path
+matrix replay, ``bound_rule = 'shift'``) by lowering its cell's row.
 """
 
 from __future__ import annotations
