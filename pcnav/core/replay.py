@@ -213,7 +213,7 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
             stats.events, stats.sequences = events_fn(
                 tables, actor_critic, np.asarray(free, dtype=np.bool_), int(budget),
                 int(cfg.max_sequence_events), float(cfg.actor_bound),
-                cfg.bound_rule == "shift", state, ends)
+                cfg.bound_rule == "shift" and cfg.actor_bound > 0.0, state, ends)
             stats.ends = dict(zip(END_RULES, (int(e) for e in ends), strict=True))
             stats.mean_sequence_length = stats.events / stats.sequences
     stats.seconds = time.perf_counter() - start
@@ -260,11 +260,10 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
                 delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p,
                                                       next_row[m]) - v_s
             a = actions[m]
-            shifted = shift and bound > 0.0
             learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, a, delta,
                             alpha_v, alpha_q if free[i][a] else 0.0, policy_gradient,
-                            0.0 if shifted else bound)
-            if shifted:
+                            0.0 if shift else bound)
+            if shift:
                 for n in range(act_ptr[i], act_ptr[i + 1]):
                     shift_row_reference(Q[act_idx[n]], bound)
             events += 1

@@ -209,7 +209,9 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
                   shift: bool, state: np.ndarray, ends: np.ndarray,
                   chunk: int) -> tuple[int, int]:
     """``budget`` events on ``tables`` (ReplayTables) from the PRNG ``state``, updating
-    ac.V / ac.Q, state and ends in place; returns (events, sequences).
+    ac.V / ac.Q, state and ends in place; returns (events, sequences). bound > 0 keeps
+    the changed actor weights within [-bound, bound]: by clipping, or (shift) by
+    :func:`pcnav.core.kernels.shift_row`; shift needs bound > 0.
 
     The kernel runs in chunks: each call ends at the first sequence end after ``chunk``
     more events, so no sequence is cut in two and only the PRNG state and the counters
@@ -228,8 +230,8 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
             events, sequences = _replay_kernel(
                 *packed, tables.startable, *next_table, to_centres, V, ac.Q,
                 float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
-                lc.actor_rule == "policy-gradient", bound, shift and bound > 0.0, budget,
-                max_length, state, ends,
+                lc.actor_rule == "policy-gradient", bound, shift, budget, max_length, state,
+                ends,
                 events, sequences, min(budget, events + chunk))
     finally:
         ac.V[:] = V[:-1]
