@@ -25,10 +25,26 @@ def test_paired_comparison_medians_capped_counts_and_interval():
     low, high = row["interval"]
     # A resampled median lies within the values: remedy 0.1-0.6, baseline 0.1-9.
     assert -8.9 <= low <= 0.1 <= high <= 0.5
+    assert row["ratio"] == pytest.approx(0.4 / 0.3)
+    ratio_low, ratio_high = row["ratio_interval"]
+    assert 0.1 / 9.0 <= ratio_low <= 0.4 / 0.3 <= ratio_high <= 0.6 / 0.1
     same = paired_comparison(base, base, 100, resamples=200)[0]
     assert same["interval"] == (0.0, 0.0)  # paired: identical sweeps differ by exactly 0
+    assert same["ratio"] == 1.0 and same["ratio_interval"] == (1.0, 1.0)
     assert "+0.10 [" in comparison_markdown([row], "bound") and "(1)" in \
         comparison_markdown([row], "bound")
+    assert comparison_markdown([row], "bound").splitlines()[-1].endswith(
+        f"| 1.33 [{ratio_low:.2f}, {ratio_high:.2f}] |")
+
+
+def test_a_ratio_over_an_optimal_baseline_is_infinite_and_of_two_optimal_ones_1():
+    optimal = _rows([0.0, 0.0, 0.0])
+    (worse,) = paired_comparison(optimal, _rows([0.5, 0.5, 0.5]), 100, resamples=50)
+    assert worse["ratio"] == float("inf") and worse["ratio_interval"] == (float("inf"),) * 2
+    assert comparison_markdown([worse], "x").splitlines()[-1].endswith("| inf [inf, inf] |")
+    (tie,) = paired_comparison(optimal, _rows([0.0, 0.0, 0.5]), 100, resamples=50)
+    assert tie["ratio"] == 1.0 and tie["ratio_interval"][0] == 1.0
+    assert tie["ratio_interval"][1] in (1.0, float("inf"))
 
 
 def test_capped_episodes_of_another_budget_or_episode_are_not_counted():

@@ -3,7 +3,8 @@ folders of the same trials (pcnav.studies.compare).
 
 Per world and start (episodes 2-4, the budget's trials stored in both) and pooled: the
 median extra step ratio and quartiles of each folder, their capped episodes, and the
-difference of the medians with a 95 % paired-bootstrap interval. Prints the markdown
+difference and the ratio of the medians, each with a 95 % paired-bootstrap interval.
+Prints the markdown
 table (the README's remedy table is ``pcnav compare results/table1
 results/table1_remedy --budget 16e6 --name "actor_bound = 10"``); ``--out`` also
 writes it to a file.

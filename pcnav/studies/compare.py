@@ -5,8 +5,10 @@ a remedy, for instance Table I without and with ``[replay] actor_bound``.
 trial k of the baseline and trial k of the remedy share their seeds, and their
 episodes can be compared pair by pair. Per world and start (episodes 2-4), and pooled
 over all of them: the median extra step ratio and quartiles of each sweep, their
-capped episodes, and the difference of the medians (remedy - baseline) with a 95 %
-paired-bootstrap interval (the same resampled trials for both).
+capped episodes, the difference of the medians (remedy - baseline) and their ratio
+(remedy / baseline), each with a 95 % paired-bootstrap interval (the same resampled
+trials for both). A ratio whose baseline median is 0 is inf, or 1 when both are 0
+(both optimal).
 """
 
 from __future__ import annotations
@@ -30,19 +32,30 @@ def _post_replay(rows: list[dict], budget: int) -> dict[tuple[str, int, int], di
             if r["budget"] == budget and r["episode"] >= 2}
 
 
+def _ratio(remedy: np.ndarray, baseline: np.ndarray) -> np.ndarray:
+    """remedy / baseline elementwise; x / 0 is inf for x > 0 and 1 for x = 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((remedy == 0) & (baseline == 0), 1.0, np.divide(remedy, baseline))
+
+
 def _compare(keys: list, base: dict, other: dict, rng: np.random.Generator,
              resamples: int) -> dict:
     b = np.array([base[k]["extra_step_ratio"] for k in keys])
     r = np.array([other[k]["extra_step_ratio"] for k in keys])
     draws = rng.integers(len(keys), size=(resamples, len(keys)))
-    diffs = np.median(r[draws], axis=1) - np.median(b[draws], axis=1)
-    low, high = np.percentile(diffs, [2.5, 97.5])
+    b_medians, r_medians = np.median(b[draws], axis=1), np.median(r[draws], axis=1)
+    low, high = np.percentile(r_medians - b_medians, [2.5, 97.5])
+    # nearest rank: interpolating between two infinite ratios would give nan
+    ratio_low, ratio_high = np.percentile(_ratio(r_medians, b_medians), [2.5, 97.5],
+                                          method="nearest")
     (b1, b2, b3), (r1, r2, r3) = quartiles(b), quartiles(r)
     return {"trials": len(keys), "baseline": (b2, b1, b3), "remedy": (r2, r1, r3),
             "capped_baseline": sum(bool(base[k]["capped"]) for k in keys),
             "capped_remedy": sum(bool(other[k]["capped"]) for k in keys),
             "difference": float(np.median(r) - np.median(b)),
-            "interval": (float(low), float(high))}
+            "interval": (float(low), float(high)),
+            "ratio": float(_ratio(np.median(r), np.median(b))),
+            "ratio_interval": (float(ratio_low), float(ratio_high))}
 
 
 def paired_comparison(baseline: list[dict], remedy: list[dict], budget: int, *,
@@ -52,8 +65,8 @@ def paired_comparison(baseline: list[dict], remedy: list[dict], budget: int, *,
     baseline/remedy: episode rows (``ResultStore.episode_rows()``); budget: the one
     compared. Only episodes stored in both are used. Each row: world, start, trials
     (pairs), baseline and remedy as (median, Q1, Q3), capped_baseline, capped_remedy,
-    difference and interval. pooled: add a last row (world ``POOLED``, start None)
-    over every pair, the pairs resampled as one set.
+    difference and interval, ratio and ratio_interval. pooled: add a last row (world
+    ``POOLED``, start None) over every pair, the pairs resampled as one set.
     """
     base, other = _post_replay(baseline, budget), _post_replay(remedy, budget)
     common = sorted(base.keys() & other.keys())
@@ -72,15 +85,18 @@ def paired_comparison(baseline: list[dict], remedy: list[dict], budget: int, *,
 def comparison_markdown(rows: list[dict], name: str) -> str:
     """The table of :func:`paired_comparison` (``name``: the remedy's label)."""
     lines = [f"| world:start | baseline median [Q1, Q3] (capped) | {name} median [Q1, Q3] "
-             "(capped) | difference of medians [95% paired bootstrap] |", "|---|---|---|---|"]
+             "(capped) | difference of medians [95% paired bootstrap] | ratio of medians "
+             "[95% paired bootstrap] |", "|---|---|---|---|---|"]
     for r in rows:
         pooled = r["world"] == POOLED
         cells = [f"{r[k][0]:.2f} [{r[k][1]:.2f}, {r[k][2]:.2f}] ({r['capped_' + k]}"
                  + (f" of {r['trials']})" if pooled else ")") for k in ("baseline", "remedy")]
         low, high = r["interval"]
+        ratio_low, ratio_high = r["ratio_interval"]
         label = f"{POOLED}, starts 2-4" if pooled else f"{r['world']}:{r['start']}"
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | "
-                     f"{r['difference']:+.2f} [{low:+.2f}, {high:+.2f}] |")
+                     f"{r['difference']:+.2f} [{low:+.2f}, {high:+.2f}] | "
+                     f"{r['ratio']:.2f} [{ratio_low:.2f}, {ratio_high:.2f}] |")
     return "\n".join(lines) + "\n"
 
 
