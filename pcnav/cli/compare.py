@@ -4,10 +4,9 @@ folders of the same trials (pcnav.studies.compare).
 Per world and start (episodes 2-4, the budget's trials stored in both) and pooled: the
 median extra step ratio and quartiles of each folder, their capped episodes, and the
 difference and the ratio of the medians, each with a 95 % paired-bootstrap interval.
-Prints the markdown
-table (the README's remedy table is ``pcnav compare results/table1
-results/table1_remedy --budget 16e6 --name "actor_bound = 10"``); ``--out`` also
-writes it to a file.
+Prints the markdown table (the README's remedy table is ``pcnav compare results/table1
+results/table1_remedy --budget 16e6 --name "actor_bound = 10"``); ``--out`` also writes
+it to a file.
 """
 
 from __future__ import annotations
