@@ -231,8 +231,7 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
                 *packed, tables.startable, *next_table, to_centres, V, ac.Q,
                 float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
                 lc.actor_rule == "policy-gradient", bound, shift, budget, max_length, state,
-                ends,
-                events, sequences, min(budget, events + chunk))
+                ends, events, sequences, min(budget, events + chunk))
     finally:
         ac.V[:] = V[:-1]
     return int(events), int(sequences)
