@@ -67,9 +67,31 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
         yield ((*(f"robot.{k}" for k in noisy), "robot.motion"), "odometry noise needs "
                "robot.motion = \"dynamic\" (the kinematic robot moves exactly): use "
                "odometry_noise, or table1_dynamic with the noise set")
+    if robot.localization != "odometry" and not dynamic:
+        yield (("robot.localization", "robot.motion"), f"localization "
+               f"'{robot.localization}' corrects the odometry of a wheeled robot, and the "
+               "kinematic robot moves exactly: it needs robot.motion = \"dynamic\" (use "
+               "odometry_noise or table1_dynamic)")
     if dynamic:
         yield from _dynamic_rules(cfg)
     yield from _mask_rules(cfg)
+    yield from _scanner_rules(cfg)
+
+
+def _scanner_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
+    """The scanner reaches past the body, and its beams are not all dropped; the scan
+    matcher's gate can be met. (Whether max_range covers an arena is checked with the
+    world: pcnav.sim.localization.check_scanner_range.)"""
+    scanner, match = cfg.scanner, cfg.scan_match
+    if scanner.max_range <= cfg.robot.body_radius:
+        yield (("scanner.max_range", "robot.body_radius"), "the scanner's beams start inside "
+               f"the body: scanner.max_range must be > {cfg.robot.body_radius:g} m, not "
+               f"{scanner.max_range:g}")
+    if match.inlier_distance <= 0.0:
+        yield (("scan_match.inlier_distance",), f"must be > 0, not {match.inlier_distance!r}")
+    if match.prior_position <= 0.0 or match.prior_heading <= 0.0:
+        yield (("scan_match.prior_position", "scan_match.prior_heading"), "the prior's stds "
+               "must be > 0 (a std of 0 would ignore the scan)")
 
 
 def _mask_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:

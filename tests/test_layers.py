@@ -78,7 +78,7 @@ def import_graph(root: Path) -> tuple[dict[str, set[str]], dict[str, set[str]]]:
 
 
 def layer(module: str) -> str:
-    if module in FOUNDATIONS:
+    if module in FOUNDATIONS or module.rpartition(".")[0] in FOUNDATIONS:
         return "foundations"
     parts = module.split(".")
     if len(parts) == 1 or parts[1] == "__main__":

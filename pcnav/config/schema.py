@@ -1,4 +1,6 @@
-"""Typed configuration: every default (docs/model.md section 10) lives here, and only here.
+"""The configuration schema: every section and key, with its default, bounds and meaning.
+
+Every default (docs/model.md section 10) lives here, and only here.
 
 A config file is TOML, a table per section below (``[learning]``, ...; a study's own section of
 :data:`STUDY_SECTIONS` for its command only). Every key is optional; unknown keys, wrong types
@@ -7,18 +9,8 @@ and values out of range are errors naming the file and the key. Units: m, rad, a
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import math
-import reprlib
-import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal
-
-from pcnav.bundled import config_file, world_file
-from pcnav.errors import ConfigError
-from pcnav.files import tomllib
 
 STUDY_SECTIONS = {"rl": "pcnav compare-rl"}  # section -> the command that reads and checks it
 
@@ -184,9 +176,56 @@ class RobotConfig:
         0.0, "dynamic: relative std of the Gaussian error on each wheel's measured angle "
         "increment, drawn per wheel at every physics step (independent steps: the error of "
         "one action's rotation shrinks as 1/sqrt(its steps))", min=0.0, max=1.0)
+    localization: Literal["odometry", "scan_match", "true_pose"] = param(
+        "odometry", "dynamic: where the pose the robot decides with comes from: 'odometry' "
+        "(dead reckoning alone), 'scan_match' (odometry corrected once per action by matching "
+        "a [scanner] scan against the world file's walls, [scan_match]), 'true_pose' (a "
+        "perfect once-per-action fix from the simulator: a ceiling for studies, no robot has "
+        "it)")
     noise_levels: list[float] = param(
         [], "levels a noise sweep runs (pcnav.studies.noise_sweep), each setting both "
         "wheel_slip and encoder_noise; 'pcnav run' uses those two only", min=0.0, max=0.25)
+
+
+@dataclass(frozen=True)
+class ScannerConfig:
+    """The robot's 2D range scanner (a small lidar), mounted where the URDF's sensor frame
+    says; read by robot.localization = 'scan_match' (docs/model.md section 9)."""
+
+    beams: int = param(180, "beams per scan, spread evenly over field_of_view", min=8)
+    field_of_view: float = param(360.0, "angle the beams span, centred ahead (degrees)",
+                                 min=1.0, max=360.0)
+    max_range: float = param(3.0, "a beam that meets no wall within this reads no return (m)",
+                             min=0.0)
+    range_noise: float = param(0.01, "std of the Gaussian error on each range (m)", min=0.0)
+    dropout: float = param(0.01, "probability that a beam returns nothing", min=0.0, max=0.9)
+
+
+@dataclass(frozen=True)
+class ScanMatchConfig:
+    """The scan matcher: Gauss-Newton point-to-segment matching of a scan against the map
+    (the world file's walls), started from the odometric prediction (docs/model.md
+    section 9)."""
+
+    iterations: int = param(12, "Gauss-Newton iterations per match at most", min=1)
+    inlier_distance: float = param(
+        0.05, "a scan point farther than this from every mapped wall is an outlier (m); the "
+              "first iterations allow four times as much", min=0.0)
+    min_inlier_share: float = param(
+        0.5, "gate: a match is accepted only if this share of the returns are inliers",
+        min=0.0, max=1.0)
+    max_residual: float = param(
+        0.03, "gate: a match is accepted only if its inliers' RMS distance to the map is at "
+              "most this (m)", min=0.0)
+    max_correction: float = param(
+        0.15, "gate: a match that moves the pose farther than this from the odometric "
+              "prediction is refused (m)", min=0.0)
+    prior_position: float = param(
+        0.02, "std of the odometric prediction's position (m): weighs the prior against the "
+              "scan, so a corridor that fixes one direction only keeps odometry along it",
+        min=0.0)
+    prior_heading: float = param(0.05, "std of the odometric prediction's heading (rad)",
+                                 min=0.0)
 
 
 @dataclass(frozen=True)
@@ -222,178 +261,3 @@ class DetoursConfig:
                              min=0.0)
     tolerance_deg: float = param(45.0, "the property holds within this angle (degrees)",
                                  min=0.0, max=180.0)
-
-
-@dataclass(frozen=True)
-class Config:
-    """A whole experiment."""
-
-    world: WorldConfig = field(default_factory=WorldConfig)
-    place_cells: PlaceCellConfig = field(default_factory=PlaceCellConfig)
-    learning: LearningConfig = field(default_factory=LearningConfig)
-    replay: ReplayConfig = field(default_factory=ReplayConfig)
-    robot: RobotConfig = field(default_factory=RobotConfig)
-    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
-    detours: DetoursConfig = field(default_factory=DetoursConfig)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain, JSON-ready nested dict (tuples become lists)."""
-        return json.loads(json.dumps(dataclasses.asdict(self)))
-
-    def replace(self, section: str, **values: Any) -> Config:
-        """A copy with some keys of one section changed (checked like a file)."""
-        data = self.to_dict()
-        data[section].update(values)
-        return from_dict(data, "<replace>")
-
-
-def _coerce(value: Any, hint: Any, where: str) -> Any:
-    """Check ``value`` against the type ``hint``; return it in canonical form."""
-    origin = typing.get_origin(hint)
-    if origin is Literal:
-        choices = typing.get_args(hint)
-        if value not in choices:
-            raise ConfigError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
-                              f"not {reprlib.repr(value)}")
-        return value
-    if origin in (tuple, list):
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{where}: must be a list, not {type(value).__name__}")
-        args = typing.get_args(hint)
-        if origin is list:
-            return [_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value)]
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
-        if len(value) != len(args):
-            raise ConfigError(f"{where}: must have {len(args)} items, not {len(value)}")
-        pairs = enumerate(zip(value, args, strict=True))
-        return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in pairs)
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: must be true or false, not {reprlib.repr(value)}")
-        return value
-    if hint is int:
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)  # lets budgets be written 16e6
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: must be an integer, not {reprlib.repr(value)}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where}: must be a number, not {reprlib.repr(value)}")
-        if isinstance(value, int) and value.bit_length() > 1024 or not math.isfinite(value):
-            raise ConfigError(f"{where}: must be finite, not {reprlib.repr(value)}")
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: must be a string, not {reprlib.repr(value)}")
-        return value
-    raise TypeError(f"unsupported config type {hint!r} at {where}")  # a bug, not bad input
-
-
-def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> None:
-    lo, hi = meta.get("min"), meta.get("max")
-    for v in value if isinstance(value, list | tuple) else (value,):
-        if isinstance(v, int | float) and not isinstance(v, bool):
-            if lo is not None and v < lo:
-                raise ConfigError(f"{where}: must be >= {lo}, not {reprlib.repr(v)}")
-            if hi is not None and v > hi:
-                raise ConfigError(f"{where}: must be <= {hi}, not {reprlib.repr(v)}")
-
-
-def section_from_dict(cls: type, data: Any, where: str) -> Any:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: must be a table, not {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
-    values = {}
-    for name, value in data.items():
-        key = f"{where}.{name}"
-        values[name] = _coerce(value, hints[name], key)
-        _check_bounds(values[name], fields[name].metadata, key)
-    return cls(**values)
-
-
-def from_dict(data: dict[str, Any], source: str = "<config>",
-              origins: typing.Mapping[str, str] | None = None, study: str | None = None) -> Config:
-    """Build a Config from nested dicts and check the rules between its keys (pcnav.rules);
-    errors are prefixed by ``source`` and by the ``origins`` (``section.key`` -> the
-    command-line text that set it) of the keys they name. study: the STUDY_SECTIONS section
-    the caller reads itself (skipped; any other is an error)."""
-    sections = {f.name: f for f in dataclasses.fields(Config)}
-    unknown = sorted(set(data) - set(sections) - {study})
-    if unknown:
-        reader = STUDY_SECTIONS.get(unknown[0])
-        raise ConfigError(f"{source}: " + (f"[{unknown[0]}] is read by {reader} only" if reader
-                          else f"unknown section [{unknown[0]}] (known: {', '.join(sections)})"))
-    hints, built = typing.get_type_hints(Config), {}
-    for name, value in ((k, v) for k, v in data.items() if k != study):
-        try:
-            built[name] = section_from_dict(hints[name], value, name)
-        except ConfigError as err:
-            raise ConfigError(f"{source}: {err}") from None
-    from pcnav.rules import check_rules  # the rules read Config's sections
-    check_rules(cfg := Config(**built), source, origins or {})
-    return cfg
-
-
-def parse_override(text: str) -> tuple[str, str, Any]:
-    """Parse ``section.key=value`` (value as a TOML literal, else a bare string)."""
-    key, sep, raw = text.partition("=")
-    section, dot, name = key.strip().partition(".")
-    if not sep or not dot or not section or not name:
-        raise ConfigError(f"--set {text!r}: expected section.key=value")
-    try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except (tomllib.TOMLDecodeError, RecursionError):  # not TOML, or nested too deeply
-        value = raw.strip()
-    return section, name, value
-
-
-def load_config(path: str | Path | None, overrides: typing.Iterable[str | tuple] = (),
-                study: str | None = None) -> Config:
-    """Read a TOML experiment config (None: all defaults) and apply ``overrides`` in order:
-    ``--set`` texts ``section.key=value``, or (section, key, value[, flag]) tuples of values
-    a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named by
-    errors), checked like values in the file. study: as in from_dict.
-
-    ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
-    in ``[protocol].worlds`` are resolved against the config file's folder, so a config
-    runs the same from any working directory; a name that is no file there is a bundled
-    world's (``M104``).
-    """
-    data: dict[str, Any] = {}
-    source = "<defaults>"
-    origins: dict[str, str] = {}
-    if path is not None:
-        path = config_file(path)
-        source = str(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: no such file, nor a bundled config (pcnav list)") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise ConfigError(f"{path}: cannot read ({err})") from None
-        except (tomllib.TOMLDecodeError, RecursionError) as err:  # (too deeply nested)
-            raise ConfigError(f"{path}: not valid TOML ({err})") from None
-        worlds = data.get("protocol", {}).get("worlds") if isinstance(
-            data.get("protocol"), dict) else None
-        if isinstance(worlds, list):
-            data["protocol"]["worlds"] = [
-                str(world_file(w, path.parent).resolve()) if isinstance(w, str) else w
-                for w in worlds]
-    for override in overrides:
-        if isinstance(override, str):
-            section, name, value = parse_override(override)
-            origins[f"{section}.{name}"] = f"--set {override}"
-        else:
-            section, name, value, *flag = override
-            origins[f"{section}.{name}"] = flag[0] if flag else f"{section}.{name} of a flag"
-        if not isinstance(data.setdefault(section, {}), dict):
-            raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
-        data[section][name] = value
-    return from_dict(data, source, origins, study)
-
