@@ -7,11 +7,13 @@ robot is the baseline of the same run. Time is the process's CPU time, what one 
 spends whatever else the machine runs (on an idle machine, the wall time).
 
 Each dynamic figure comes with the odometry's drift (mm) after its 1,000 actions: a
-faster robot that loses its odometry is not faster. ``dynamic_previous_physics`` runs
-the dynamic robot with the physics settings pcnav had before (240 Hz, Bullet's
-sequential-impulse solver at 30 iterations, Bullet's contact breaking threshold, turns
-at 8 rad/s and 60 rad/s^2); ``--levers`` also runs it with each of today's settings
-undone on its own, to show what each one buys.
+faster robot that loses its odometry is not faster. ``dynamic_localized`` is the dynamic
+robot with localization = 'scan_match' (a 180-beam scan and a match per action), at the
+same settings, and ``localized_ratio`` its actions/s over ``dynamic``'s (target >= 0.6).
+``dynamic_previous_physics`` runs the dynamic robot with the physics settings pcnav had
+before (240 Hz, Bullet's sequential-impulse solver at 30 iterations, Bullet's contact
+breaking threshold, turns at 8 rad/s and 60 rad/s^2); ``--levers`` also runs it with
+each of today's settings undone on its own, to show what each one buys.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ def run_actions(robot: RobotConfig, n: int, world) -> tuple[float, float]:
     """Actions per second of n random free actions, and the odometry's drift then (mm)."""
     rng = np.random.default_rng(0)
     with Simulator(world, robot) as sim:
-        sim.reset(world.starts[0])
+        sim.reset(world.starts[0], scan_rng=np.random.default_rng(1))
         t0 = time.process_time()
         for _ in range(n):
             mask = sim.action_mask()
@@ -82,10 +84,13 @@ def main() -> None:
                                                            world),
     }
     for name, robot in [("dynamic", dynamic()),
+                        ("dynamic_localized", dynamic(localization="scan_match")),
                         ("dynamic_previous_physics", dynamic(**PREVIOUS_PHYSICS))]:
         rate, drift = run_actions(robot, 1000, world)
         result[f"{name}_actions_per_s"] = rate
         result[f"{name}_drift_mm"] = drift  # odometry vs true position after the 1,000
+    result["localized_ratio"] = (result["dynamic_localized_actions_per_s"]
+                                 / result["dynamic_actions_per_s"])
     if args.levers:
         for name, overrides in LEVERS.items():
             result[f"dynamic_without_{name}_actions_per_s"] = actions_per_second(
@@ -93,9 +98,11 @@ def main() -> None:
     result["masks_per_s"] = masks_per_second(RobotConfig(shape="body"), 20_000, world)
     result["point_masks_per_s"] = masks_per_second(RobotConfig(), 20_000, world)
     for key, value in result.items():
-        print(f"{key:48s} {value:12,.0f}")
+        print(f"{key:48s} {value:12,.2f}" if key.endswith("ratio") else
+              f"{key:48s} {value:12,.0f}")
     if args.json:
-        print(json.dumps({k: round(v, 1) for k, v in result.items()}))
+        print(json.dumps({k: round(v, 3 if k.endswith("ratio") else 1)
+                          for k, v in result.items()}))
 
 
 if __name__ == "__main__":

@@ -113,4 +113,12 @@
     <child link="caster"/>
     <origin xyz="0.035 0 -0.01"/>
   </joint>
+  <!-- scanner: a 2D range scanner (a small lidar) on top of the chassis, above the axle,
+       its beams 0.055 m above the floor. A frame only: PyBullet ignores <sensor>, pcnav
+       reads its origin (pcnav.sim.localization); beams, range and noise are [scanner]
+       settings. -->
+  <sensor name="scanner" type="ray">
+    <parent link="chassis"/>
+    <origin xyz="0 0 0.035" rpy="0 0 0"/>
+  </sensor>
 </robot>

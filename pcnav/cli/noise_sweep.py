@@ -1,11 +1,12 @@
-"""``pcnav noise-sweep CONFIG``: one dynamic sweep per odometry-noise level, then the
-table and figure of extra step ratio and odometry error against the level
-(pcnav.studies.noise_sweep).
+"""``pcnav noise-sweep CONFIG``: one dynamic sweep per odometry-noise level and
+localizer, then the table and figure of extra step ratio and pose error against the
+level (pcnav.studies.noise_sweep).
 
-One resumable sweep per level in ``OUT/noise_<percent>/`` (rerunning skips the stored
-trials), then ``odometry_noise.csv``, ``odometry_noise.md`` and ``odometry_noise.png``
-in OUT. ``--level`` (repeatable, a fraction: 0.05 = 5 %) replaces ``[robot]
-noise_levels``; ``--tables-only`` runs nothing and tabulates what is stored.
+One resumable sweep per level and localizer in ``OUT/noise_<percent>[_<localizer>]/``
+(rerunning skips the stored trials), then ``odometry_noise.csv``, ``odometry_noise.md``
+and ``odometry_noise.png`` in OUT. ``--level`` (repeatable, a fraction: 0.05 = 5 %)
+replaces ``[robot] noise_levels``, ``--localization`` (repeatable) ``[robot]
+localizations``; ``--tables-only`` runs nothing and tabulates what is stored.
 """
 
 from __future__ import annotations
@@ -29,15 +30,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--level", action="append", metavar="P",
                         help="noise level as a fraction, e.g. 0.05 (repeatable; replaces "
                              "[robot] noise_levels)")
+    parser.add_argument("--localization", action="append", metavar="NAME",
+                        choices=("odometry", "scan_match", "true_pose"),
+                        help="localizer to compare at every level: odometry, scan_match or "
+                             "true_pose (repeatable; replaces [robot] localizations)")
     add_variant_sweep_options(parser, "level")
     parser.set_defaults(func=noise_sweep)
 
 
 def noise_sweep(args: argparse.Namespace) -> int:
-    from pcnav.studies.noise_sweep import levels_of, run_noise_sweep, write_noise_sweep
+    from pcnav.studies.noise_sweep import (
+        levels_of,
+        localizations_of,
+        run_noise_sweep,
+        write_noise_sweep,
+    )
 
-    levels = ([("robot", "noise_levels", [number("--level", level) for level in args.level],
-                " ".join(f"--level {level}" for level in args.level))] if args.level else [])
+    overrides = ([("robot", "noise_levels", [number("--level", level) for level in args.level],
+                   " ".join(f"--level {level}" for level in args.level))] if args.level else [])
+    if args.localization:
+        overrides.append(("robot", "localizations", args.localization,
+                          " ".join(f"--localization {name}" for name in args.localization)))
     return run_variant_sweep_command(
-        args, levels, run=run_noise_sweep, write=write_noise_sweep,
-        variants_of=lambda cfg: levels_of(cfg, args.config), what="odometry noise")
+        args, overrides, run=run_noise_sweep,
+        write=lambda out, variants: write_noise_sweep(out, *variants),
+        variants_of=lambda cfg: (levels_of(cfg, args.config), localizations_of(cfg, args.config)),
+        what="odometry noise")

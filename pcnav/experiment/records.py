@@ -15,14 +15,26 @@ import numpy as np
 from pcnav.config import Config
 from pcnav.files import atomic_path
 
-EPISODE_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
-                   "extra_step_ratio", "reached_goal", "capped", "contacts", "seconds")
-"""The columns of episodes.csv, in order."""
+STORED_COLUMNS = ("world", "budget", "trial", "episode", "start", "actions", "optimal_actions",
+                  "extra_step_ratio", "reached_goal", "capped", "contacts", "seconds")
+"""The scalar columns of an episode as the result store keeps them, in order."""
+EPISODE_COLUMNS = (*STORED_COLUMNS, "pose_error", "max_pose_error")
+"""The columns of episodes.csv, in order: the stored ones, then the pose errors, which
+the trajectories give (:func:`pose_errors`)."""
+
+
+def pose_errors(true_xy: np.ndarray, odometry_xy: np.ndarray) -> tuple[float, float]:
+    """(at the end, largest) distance between the believed and the true position over an
+    episode's trajectories (actions + 1, 2), m."""
+    gap = np.hypot(*(np.asarray(true_xy, dtype=float) - np.asarray(odometry_xy, dtype=float)).T)
+    return float(gap[-1]), float(gap.max())
 
 
 @dataclass
 class EpisodeRecord:
-    """One online episode. Trajectories are (actions + 1, 2) arrays in metres."""
+    """One online episode. Trajectories are (actions + 1, 2) arrays in metres: ``true_xy``
+    where the robot was, ``odometry_xy`` where it believed it was (its odometry, as its
+    localizer corrected it, if any)."""
 
     world: str
     budget: int
@@ -40,8 +52,10 @@ class EpisodeRecord:
     odometry_xy: np.ndarray = field(repr=False)
 
     def row(self) -> dict:
-        """The scalar columns, for tables and CSV."""
-        return {k: v for k, v in asdict(self).items() if k not in ("true_xy", "odometry_xy")}
+        """The scalar columns (EPISODE_COLUMNS), for tables and CSV."""
+        row = {k: v for k, v in asdict(self).items() if k not in ("true_xy", "odometry_xy")}
+        row["pose_error"], row["max_pose_error"] = pose_errors(self.true_xy, self.odometry_xy)
+        return row
 
 
 @dataclass

@@ -87,6 +87,10 @@ class Odometry:
         self.x, self.y, self.heading = x, y, wrap(heading)
         self._phi_left, self._phi_right = phi_left, phi_right
 
+    def correct(self, x: float, y: float, heading: float) -> None:
+        """Replace the pose by a localizer's fix; the wheels' readings carry on from here."""
+        self.x, self.y, self.heading = x, y, wrap(heading)
+
     def update(self, phi_left: float, phi_right: float) -> None:
         """Advance the pose by the wheel rotations since the last reading."""
         dl, dr = phi_left - self._phi_left, phi_right - self._phi_right
@@ -267,8 +271,12 @@ class DynamicRobot:
                 break
         return contacts
 
+    def correct_pose(self, pose) -> None:
+        """Take a localizer's fix (x, y, heading) as the pose the controller drives on."""
+        self.odometry.correct(float(pose[0]), float(pose[1]), float(pose[2]))
+
     def pose(self) -> np.ndarray:
-        """(3,) odometry pose x, y, heading."""
+        """(3,) odometry pose x, y, heading (corrected by the localizer, if any)."""
         odo = self.odometry
         return np.array([odo.x, odo.y, odo.heading])
 

@@ -4,16 +4,26 @@ One PyBullet client per Simulator (headless unless ``gui``), so simulators side 
 side share nothing. Motion is dynamic (wheels, odometry) or kinematic (exact
 0.08 m moves) as ``robot.motion`` says; the scene and the mask are the same for both.
 Dynamic motion may add odometry noise ([robot] wheel_slip, encoder_noise), drawn from
-the generator given to :meth:`Simulator.reset`.
+the generator given to :meth:`Simulator.reset`, and may correct its odometry once per
+action ([robot] localization): by matching a range scan against the world file's walls
+(pcnav.sim.localization), or, as a ceiling for studies, from the true pose.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, ScanMatchConfig, ScannerConfig
+from pcnav.errors import ConfigError, PcnavError
 from pcnav.geometry import action_mask
+from pcnav.sim.localization import (
+    RangeScanner,
+    ScanMatcher,
+    check_scanner_range,
+    scanner_mount,
+)
 from pcnav.sim.robot import DynamicRobot, KinematicRobot, wrap
+from pcnav.sim.scan_match import Match
 from pcnav.sim.scene import Scene, connect
 from pcnav.sim.sensing import RaySensor
 from pcnav.sim.world import World
@@ -25,13 +35,20 @@ CORNERED_TOLERANCE = 0.001
 class Simulator:
     """A world and a robot in one PyBullet client.
 
-    world: the maze; robot: the robot config; gui: open PyBullet's window instead of
-    running headless. The robot starts at the world's first start (or the arena's
-    centre), heading 0.
+    world: the maze; robot: the robot config; scanner, scan_match: the range scanner's
+    and the scan matcher's settings (read when robot.localization = 'scan_match';
+    default: their defaults); gui: open PyBullet's window instead of running headless.
+    The robot starts at the world's first start (or the arena's centre), heading 0.
     """
 
-    def __init__(self, world: World, robot: RobotConfig, *, gui: bool = False):
+    def __init__(self, world: World, robot: RobotConfig, *,
+                 scanner: ScannerConfig | None = None, scan_match: ScanMatchConfig | None = None,
+                 gui: bool = False):
         self.config = robot
+        self.scanner: RangeScanner | None = None
+        self.matcher: ScanMatcher | None = None
+        self.last_match: Match | None = None  # the latest scan match, accepted or not
+        self._scan_rng: np.random.Generator | None = None
         self.client = connect(gui)
         try:
             self.sensor = RaySensor(self.client, robot)
@@ -39,12 +56,32 @@ class Simulator:
             self.scene.load_world(world)
             motion = DynamicRobot if robot.motion == "dynamic" else KinematicRobot
             self.robot = motion(self.client, self.scene, robot)
+            if robot.localization != "odometry" and not isinstance(self.robot, DynamicRobot):
+                raise ConfigError(f"robot.localization: '{robot.localization}' corrects the "
+                                  "odometry of the wheeled robot; it needs robot.motion = "
+                                  "'dynamic'")
+            if robot.localization == "scan_match":
+                self._mount_scanner(scanner or ScannerConfig(), scan_match or ScanMatchConfig())
+                self._load_map(world)
         except BaseException:
             self.client.disconnect()
             raise
         self._moves = 0  # counts moves and resets: what action_mask() sensed is for _moves
         self._sensed: tuple | None = None  # (_moves, free distances, plain mask) last sensed
         self.reset(self._home(world))
+
+    def _mount_scanner(self, scanner: ScannerConfig, scan_match: ScanMatchConfig) -> None:
+        mount = scanner_mount()
+        height = self.robot.wheel_radius + mount[2]
+        if not 0.0 < height < self.config.wall_height:
+            raise ConfigError(f"robot.wall_height: the scanner's beams run {height:g} m above "
+                              f"the floor, above walls of {self.config.wall_height:g} m")
+        self.scanner = RangeScanner(self.client, scanner, mount, self.robot.wheel_radius)
+        self.matcher = ScanMatcher(scan_match, scanner, mount)
+
+    def _load_map(self, world: World) -> None:
+        check_scanner_range(world, self.scanner.cfg)
+        self.matcher.load_map(world)
 
     @property
     def world(self) -> World:
@@ -63,20 +100,51 @@ class Simulator:
         """True when the robot draws odometry noise (it then needs ``reset(..., rng=)``)."""
         return self.robot.noisy
 
-    def reset(self, xy, heading: float = 0.0, *, rng: np.random.Generator | None = None) -> None:
+    def reset(self, xy, heading: float = 0.0, *, rng: np.random.Generator | None = None,
+              scan_rng: np.random.Generator | None = None, believed=None) -> None:
         """Place the robot at rest at ``xy`` (m) with ``heading`` (rad); odometry starts here.
 
         rng: the generator of the robot's noise draws from now on (None: keep the current
         one); a noisy robot refuses to act before it has one. A noiseless robot never
-        draws from it.
+        draws from it. scan_rng: likewise, the generator of the scanner's range noise and
+        dropped beams ('scan_match' localization only). believed: the pose (x, y,
+        heading) the robot believes it starts at, if not the true one (a kidnapped
+        start); a scan-matching robot then localizes at once.
         """
         self.robot.reset(xy, heading, rng)
+        if scan_rng is not None:
+            self._scan_rng = scan_rng
+        if believed is not None:
+            self.robot.correct_pose(believed)
+        if self.matcher is not None and self._scan_rng is not None:
+            self._localize()
         self._moves += 1
 
     def load_world(self, world: World) -> None:
         """Swap in another world's walls (same client); reset() the robot before stepping."""
         self.scene.load_world(world)
+        if self.matcher is not None:
+            self._load_map(world)
         self._moves += 1
+
+    def _localize(self) -> None:
+        """Correct the pose the robot decides with: a scan matched from the odometric
+        prediction, or the true pose ('true_pose', the ceiling)."""
+        if self.config.localization == "true_pose":
+            self.robot.correct_pose(self.robot.true_pose())
+        elif self.matcher is not None:
+            if self._scan_rng is None:
+                raise PcnavError("robot.localization = 'scan_match' needs the scanner's noise "
+                                 "generator: Simulator.reset(xy, heading, scan_rng=...)")
+            ranges = self.scanner.scan(self.robot.true_pose(), self._scan_rng)
+            self.last_match = self.matcher.estimate(ranges, self.robot.pose())
+            if self.last_match.accepted:
+                self.robot.correct_pose(self.last_match.pose)
+
+    @property
+    def rejected_matches(self) -> int:
+        """Scan matches the gate refused since the simulator was made (0 without one)."""
+        return self.matcher.rejected if self.matcher is not None else 0
 
     def action_mask(self) -> np.ndarray:
         """(8,) bool: action j is free, from one ray cast batch at the TRUE position.
@@ -120,12 +188,18 @@ class Simulator:
         _, free, mask = self._sensed
         self._moves += 1
         if mask[action]:
-            return self.robot.execute(int(action))
-        room = free[action] - self.sensor.footprint.clearance
-        return self.robot.execute(int(action), distance=min(self.sensor.step, max(room, 0.0)))
+            contacts = self.robot.execute(int(action))
+        else:
+            room = free[action] - self.sensor.footprint.clearance
+            contacts = self.robot.execute(int(action),
+                                          distance=min(self.sensor.step, max(room, 0.0)))
+        if self.config.localization != "odometry":
+            self._localize()
+        return contacts
 
     def pose(self) -> np.ndarray:
-        """(3,) x, y, heading as the learner sees it: odometry (dynamic) or exact (kinematic)."""
+        """(3,) x, y, heading as the learner sees it: odometry, corrected by the localizer
+        if there is one (dynamic), or exact (kinematic)."""
         return self.robot.pose()
 
     def true_pose(self) -> np.ndarray:
