@@ -21,12 +21,12 @@ import time
 
 import numpy as np
 
-from pcnav.config import Config
+from pcnav.config import Config, footprint_of
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import replay, replay_reference
-from pcnav.geometry import HEADINGS, Footprint, action_mask, free_distances
+from pcnav.geometry import HEADINGS, action_mask, free_distances
 
 
 def cluttered_walls(rng: np.random.Generator, arena, n_walls: int, length: float) -> np.ndarray:
@@ -46,7 +46,7 @@ def random_walk_path_matrix(cfg: Config, steps: int, seed: int):
     cells = PlaceCells.uniform(cfg.place_cells, cfg.world.arena)
     matrix = PathMatrix(cells, walls, max_step=cfg.robot.step)
     walker = ActorCritic(len(cells), cfg.learning)
-    footprint = Footprint.of(cfg.robot)
+    footprint = footprint_of(cfg.robot)
     xy = np.array(cfg.world.starts[1], dtype=float)
     state, previous = cells.activations(xy), None
     for _ in range(steps):

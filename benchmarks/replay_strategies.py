@@ -25,13 +25,13 @@ import time
 import numpy as np
 from replay import cluttered_walls
 
-from pcnav.config import Config
+from pcnav.config import Config, footprint_of
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.strategies import STRATEGIES, run_replay
-from pcnav.geometry import HEADINGS, Footprint, action_mask, free_distances
+from pcnav.geometry import HEADINGS, action_mask, free_distances
 
 
 def first_episode(cfg: Config, seed: int, max_steps: int):
@@ -44,7 +44,7 @@ def first_episode(cfg: Config, seed: int, max_steps: int):
                                              rule="johnson-redish", inhibitor=False)}
     buffer = ExperienceBuffer(cfg.replay.buffer_size)
     learner = ActorCritic(len(cells), cfg.learning)
-    footprint, goal = Footprint.of(cfg.robot), np.array(cfg.world.goal)
+    footprint, goal = footprint_of(cfg.robot), np.array(cfg.world.goal)
     xy = np.array(cfg.world.starts[1], dtype=float)
     idx, raw, p = cells.activations(xy)
     previous, steps, reached = None, 0, False

@@ -12,8 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pcnav.config import RobotConfig
-
 HEADINGS = np.arange(8) * (np.pi / 4)
 """(8,) headings of the allocentric actions j = 0..7, radians (0 = +x, counter-clockwise)."""
 
@@ -101,6 +99,7 @@ class Footprint:
     radius: radius of the disc (m), 0 for a point; parallel rays cover its width.
     clearance: free distance required beyond the step, at the disc's centre line (m).
     rays: number of parallel rays per heading, evenly spread over [-radius, radius].
+    (A robot's: pcnav.config.footprint_of.)
 
     The disc's front edge at lateral offset s lies sqrt(radius^2 - s^2) ahead of its
     centre, so a ray at offset s needs clearance - radius + sqrt(radius^2 - s^2) (not
@@ -114,21 +113,6 @@ class Footprint:
     radius: float
     clearance: float
     rays: int = 5
-
-    @classmethod
-    def of(cls, robot: RobotConfig) -> Footprint:
-        """The point robot (clearance = margin) or the body (clearance = body_radius +
-        margin ahead, rays over +-(body_radius + side_margin) across).
-
-        ``side_margin`` is the sideways clearance kept along a move: with the default
-        (= margin) a heading error while driving cannot bring the body's side onto a wall
-        that runs just outside its footprint; with 0 the corridor is the body's own width,
-        and the robot rounds wall tips as closely as its body allows.
-        """
-        if robot.shape == "point":
-            return cls(radius=0.0, clearance=robot.margin, rays=1)
-        return cls(radius=robot.body_radius + robot.side_margin,
-                   clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)
 
     def offsets(self) -> np.ndarray:
         """(R,) lateral offsets of the rays from the robot's centre line (m)."""

@@ -4,6 +4,7 @@ import dataclasses
 
 import pytest
 
+import pcnav.studies.compare_rl  # noqa: F401  (registers its [rl] section)
 from pcnav.config import Config, load_config, parse_override
 from pcnav.errors import ConfigError
 

@@ -11,10 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import pcnav  # noqa: F401  (registers the environment)
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, footprint_of
 from pcnav.envs.maze_nav import EnvError, MazeNavEnv
 from pcnav.errors import PcnavError
-from pcnav.geometry import Footprint
 from pcnav.sim.planner import optimal_path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -121,7 +120,7 @@ def test_a_masked_random_policy_never_touches_a_wall_dynamic(make):
 def test_following_the_optimal_path_ends_at_the_goal_with_reward_1(make):
     env = make(world=str(M104), robot=BODY)
     world = env.unwrapped.world
-    path = optimal_path(world, world.starts[1], Footprint.of(BODY), 0.08)
+    path = optimal_path(world, world.starts[1], footprint_of(BODY), 0.08)
     obs, info = env.reset(seed=0, options={"start": 2})
     np.testing.assert_allclose(obs, [*world.starts[1], 0.0], atol=1e-6)
     moves = np.diff(path, axis=0)

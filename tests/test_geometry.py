@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, footprint_of
 from pcnav.geometry import (
     HEADINGS,
     Footprint,
@@ -25,7 +25,7 @@ def test_only_proper_crossings_count():
 
 def test_free_distance_to_a_box_by_hand():
     edges = wall_edges(np.array([[1.1, -1.5, 1.1, 1.5]]), 0.01)  # east wall, face at 1.095
-    point = Footprint.of(RobotConfig(shape="point"))
+    point = footprint_of(RobotConfig(shape="point"))
     free = free_distances(np.array([1.0, -1.4]), edges, point, 5.0)
     assert free[0] == pytest.approx(0.095)
     assert free[1] == pytest.approx(0.095 * np.sqrt(2))
@@ -46,8 +46,8 @@ def test_disc_setbacks_by_hand():
 
 
 def test_side_margin_sets_the_corridor_by_hand():
-    wide = Footprint.of(RobotConfig(shape="body"))
-    narrow = Footprint.of(RobotConfig(shape="body", side_margin=0.0))
+    wide = footprint_of(RobotConfig(shape="body"))
+    narrow = footprint_of(RobotConfig(shape="body", side_margin=0.0))
     assert (wide.radius, wide.clearance) == pytest.approx((0.07, 0.07))
     assert (narrow.radius, narrow.clearance) == pytest.approx((0.05, 0.07))
     # a wall end 0.1 m ahead reaching to 0.055 m left of the centre line: the corridor
@@ -68,7 +68,7 @@ def test_a_free_move_of_the_body_can_always_be_undone():
     """The disc-sweep rule: no pocket the body can walk into and not leave. (The paper's
     point robot has no such guarantee: it needs 0.02 m beyond the step, also behind.)"""
     robot = RobotConfig(shape="body")
-    footprint = Footprint.of(robot)
+    footprint = footprint_of(robot)
     world = generate_world(20, seed=3)
     edges = wall_edges(world.segments(), world.wall_thickness)
     rng = np.random.default_rng(0)

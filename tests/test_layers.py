@@ -12,8 +12,7 @@ import pcnav
 
 PACKAGE = Path(pcnav.__file__).parent
 
-FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files", "pcnav.bundled",
-               "pcnav.rules")
+FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files", "pcnav.bundled")
 
 ALLOWED = {
     "foundations": {"foundations"},

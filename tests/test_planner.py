@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pcnav.config import RobotConfig, WorldConfig
+from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
 from pcnav.geometry import HEADINGS, Footprint, action_mask, free_distances, wall_distances
 from pcnav.sim.planner import (
@@ -21,8 +21,8 @@ from pcnav.sim.world import World, load_world
 from pcnav.sim.worldgen import generate_world
 
 REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
-POINT = Footprint.of(RobotConfig(shape="point"))
-BODY = Footprint.of(RobotConfig(shape="body"))
+POINT = footprint_of(RobotConfig(shape="point"))
+BODY = footprint_of(RobotConfig(shape="body"))
 ARENA = (-1.1, 1.1, -1.5, 1.5)
 
 

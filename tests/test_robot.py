@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from test_scene import cluttered_world, free_positions
 
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, footprint_of
 from pcnav.errors import ConfigError
-from pcnav.geometry import HEADINGS, Footprint, free_distances, wall_edges
+from pcnav.geometry import HEADINGS, free_distances, wall_edges
 from pcnav.sim.robot import Odometry, braking_speed, urdf_dimensions, urdf_path
 from pcnav.sim.simulator import Simulator
 
@@ -135,7 +135,7 @@ def test_the_mask_looks_where_the_robot_will_drive():
     # Odometry believes heading 0 while the body points 0.5 rad to the right: action 0
     # then drives along -0.5 rad in the world, and the mask's rays for it look that way.
     error = -0.5
-    footprint = Footprint.of(DYNAMIC)
+    footprint = footprint_of(DYNAMIC)
     edges = wall_edges(OPEN.segments(), OPEN.wall_thickness)
     xy = np.array([0.0, -1.5 + 0.005 + 0.10])  # 0.10 m north of the south wall's face
     with Simulator(OPEN, DYNAMIC) as sim:

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from test_scene import cluttered_world, free_positions
 
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, footprint_of
 from pcnav.errors import ConfigError
-from pcnav.geometry import Footprint, action_mask, free_distances, ray_distances, wall_edges
+from pcnav.geometry import action_mask, free_distances, ray_distances, wall_edges
 from pcnav.sim.simulator import Simulator
 
 BAND = 1e-3
@@ -31,7 +31,7 @@ def banded_free_distances(xy, edges, footprint, max_range, offset=0.0):
 @pytest.mark.parametrize("shape, side_margin", [("point", 0.02), ("body", 0.02), ("body", 0.0)])
 def test_mask_equals_pure_geometry_at_random_free_poses(shape, side_margin):
     robot = RobotConfig(shape=shape, side_margin=side_margin)
-    footprint = Footprint.of(robot)
+    footprint = footprint_of(robot)
     world = cluttered_world(20, seed=7)
     edges = wall_edges(world.segments(), world.wall_thickness)
     poses = free_positions(world, 600, footprint.radius + 1e-3, seed=7)
@@ -55,7 +55,7 @@ def test_mask_equals_pure_geometry_at_random_free_poses(shape, side_margin):
 
 def test_turned_rays_equal_turned_geometry():
     robot = RobotConfig(shape="body")
-    footprint = Footprint.of(robot)
+    footprint = footprint_of(robot)
     world = cluttered_world(20, seed=8)
     edges = wall_edges(world.segments(), world.wall_thickness)
     rng = np.random.default_rng(8)

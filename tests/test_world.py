@@ -5,13 +5,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pcnav.config import RobotConfig, WorldConfig
+from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
-from pcnav.geometry import Footprint, wall_distances
+from pcnav.geometry import wall_distances
 from pcnav.sim.world import World, load_world, save_world, to_toml
 
 REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
-POINT = Footprint.of(RobotConfig(shape="point"))
+POINT = footprint_of(RobotConfig(shape="point"))
 
 TOML = """name = "tiny"
 arena = [-1.1, 1.1, -1.5, 1.5]
@@ -129,7 +129,7 @@ def test_wall_distances_against_hand_values():
 def test_body_clearance_is_stricter_than_the_point_robot(tmp_path):
     text = TOML.replace("[0.5, 1.0]", "[-0.4, 0.05]")  # 0.045 m from the wall's box
     load_world(write(tmp_path, text), footprint=POINT)
-    body = Footprint.of(RobotConfig(shape="body"))
+    body = footprint_of(RobotConfig(shape="body"))
     assert body.clearance > 0.045
     with pytest.raises(WorldError, match=f"inside the robot's clearance of {body.clearance:g} m"):
         load_world(write(tmp_path, text))
@@ -139,7 +139,7 @@ def test_body_clearance_is_stricter_than_the_point_robot(tmp_path):
 @pytest.mark.parametrize("maze", ["open", "M104", "M204", "M100", "M200"])
 @pytest.mark.parametrize("shape", ["point", "body"])
 def test_the_authors_mazes_load_for_both_robots(maze, shape):
-    w = load_world(REF / f"{maze}.xml", footprint=Footprint.of(RobotConfig(shape=shape)))
+    w = load_world(REF / f"{maze}.xml", footprint=footprint_of(RobotConfig(shape=shape)))
     assert w.arena == (-1.1, 1.1, -1.5, 1.5) and len(w.starts) == 4
     assert len(w.walls) == {"open": 0, "M104": 10, "M100": 10}.get(maze, 20)
 
@@ -148,7 +148,7 @@ def test_committed_worlds_are_valid_for_both_robots():
     root = Path(__file__).resolve().parents[1] / "worlds"
     for name, n in (("M000", 0), ("M104", 10), ("M204", 20)):
         for shape in ("point", "body"):
-            w = load_world(root / f"{name}.toml", footprint=Footprint.of(RobotConfig(shape=shape)))
+            w = load_world(root / f"{name}.toml", footprint=footprint_of(RobotConfig(shape=shape)))
             assert w.name == name and len(w.walls) == n
 
 

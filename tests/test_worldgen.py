@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from pcnav.config import RobotConfig, WorldConfig
+from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
-from pcnav.geometry import Footprint, segment_distances
+from pcnav.geometry import segment_distances
 from pcnav.sim.world import validate
 from pcnav.sim.worldgen import generate_world
 
@@ -32,7 +32,7 @@ def test_walls_follow_the_recipe():
 def test_generated_worlds_are_valid_for_both_robots():
     w = generate_world(10, 11)
     for shape in ("body", "point"):
-        validate(w, Footprint.of(RobotConfig(shape=shape)))
+        validate(w, footprint_of(RobotConfig(shape=shape)))
 
 
 def test_segment_distances_hand_values():
@@ -82,7 +82,7 @@ def test_random_starts_and_goal_are_deterministic_valid_and_apart():
     np.fill_diagonal(d, np.inf)
     assert d.min() >= 0.9
     for shape in ("body", "point"):  # every start reaches the goal, for both robots
-        validate(a, Footprint.of(RobotConfig(shape=shape)))
+        validate(a, footprint_of(RobotConfig(shape=shape)))
     c = generate_world(10, 22, **kw)
     assert not np.array_equal(a.starts, c.starts)
 

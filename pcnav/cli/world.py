@@ -27,7 +27,7 @@ from pathlib import Path
 
 from pcnav.bundled import world_file
 from pcnav.cli.options import described
-from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig
+from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import PcnavError
 from pcnav.geometry import Footprint
 from pcnav.sim.worldgen import MIN_DISTANCE
@@ -81,7 +81,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _robot(args: argparse.Namespace) -> tuple[Footprint, float]:
     robot = RobotConfig(shape=args.robot)
-    return Footprint.of(robot), robot.step
+    return footprint_of(robot), robot.step
 
 
 def generate(args: argparse.Namespace) -> int:

@@ -1,20 +1,30 @@
-"""Typed configuration: the schema (every key, its default and meaning) and its loading.
+"""Typed configuration: the schema (every key, its default and meaning), its loading and
+the rules between keys.
 
-A config file is TOML, a table per section (``[learning]``, ...; a study's own section of
-:data:`STUDY_SECTIONS` for its command only). Every key is optional; unknown keys, wrong
-types and values out of range are errors naming the file and the key. Units: m, rad,
-actions, events.
+A config file is TOML, a table per section (``[learning]``, ...; a study's own section,
+registered by the study with :func:`study_section`, for its command only). Every key is
+optional; unknown keys, wrong types and values out of range are errors naming the file
+and the key. Units: m, rad, actions, events.
+
+- :mod:`pcnav.config.schema`: the sections and their keys (:func:`param`);
+- :mod:`pcnav.config.loading`: :class:`Config`, TOML files, ``--set`` overrides, checks;
+- :mod:`pcnav.config.rules`: the rules between keys, and :func:`footprint_of`.
 """
 
 from pcnav.config.loading import (
+    RULES,
+    STUDY_SECTIONS,
     Config,
+    check_rules,
     from_dict,
     load_config,
     parse_override,
+    register_rules,
     section_from_dict,
+    study_section,
 )
+from pcnav.config.rules import broken_rules, footprint_of
 from pcnav.config.schema import (
-    STUDY_SECTIONS,
     DetoursConfig,
     LearningConfig,
     PlaceCellConfig,
@@ -28,7 +38,8 @@ from pcnav.config.schema import (
     param,
 )
 
-__all__ = ["STUDY_SECTIONS", "Config", "DetoursConfig", "LearningConfig", "PlaceCellConfig",
-           "ProtocolConfig", "ReplayConfig", "ReplayStrategy", "RobotConfig", "ScanMatchConfig",
-           "ScannerConfig", "WorldConfig", "from_dict", "load_config", "param",
-           "parse_override", "section_from_dict"]
+__all__ = ["RULES", "STUDY_SECTIONS", "Config", "DetoursConfig", "LearningConfig",
+           "PlaceCellConfig", "ProtocolConfig", "ReplayConfig", "ReplayStrategy", "RobotConfig",
+           "ScanMatchConfig", "ScannerConfig", "WorldConfig", "broken_rules", "check_rules",
+           "footprint_of", "from_dict", "load_config", "param", "parse_override",
+           "register_rules", "section_from_dict", "study_section"]

@@ -2,7 +2,9 @@
 overrides and their checks.
 
 Every key is optional; unknown keys, wrong types and values out of range are errors
-naming the file and the key; then the rules between keys (pcnav.rules) are checked.
+naming the file and the key; then the rules between keys are checked (:data:`RULES`:
+pcnav.config.rules registers them). A study's own section (:data:`STUDY_SECTIONS`) is read
+by the study's command only: the study registers it.
 """
 
 from __future__ import annotations
@@ -12,13 +14,13 @@ import json
 import math
 import reprlib
 import typing
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from pcnav.bundled import config_file, world_file
 from pcnav.config.schema import (
-    STUDY_SECTIONS,
     DetoursConfig,
     LearningConfig,
     PlaceCellConfig,
@@ -31,6 +33,28 @@ from pcnav.config.schema import (
 )
 from pcnav.errors import ConfigError
 from pcnav.files import tomllib
+
+STUDY_SECTIONS: dict[str, str] = {}
+"""A study's own section -> the command that reads and checks it (:func:`study_section`)."""
+
+RULES: list[Callable[[Config], Iterable[tuple[tuple[str, ...], str]]]] = []
+"""The rules between keys, in the order they are checked: each yields (keys, reason) of
+every rule a config breaks, keys as ``section.key`` (:func:`register_rules`)."""
+
+
+def study_section(name: str, command: str) -> Callable[[type], type]:
+    """Class decorator of a study's section ``[name]``, read and checked by ``command``
+    only: every other command refuses a config that has it, naming ``command``."""
+    def register(cls: type) -> type:
+        STUDY_SECTIONS[name] = command
+        return cls
+    return register
+
+
+def register_rules(check: Callable[[Config], Iterable[tuple[tuple[str, ...], str]]]):
+    """Decorator: check ``check``'s rules whenever a config is built (:data:`RULES`)."""
+    RULES.append(check)
+    return check
 
 
 @dataclass(frozen=True)
@@ -130,7 +154,7 @@ def section_from_dict(cls: type, data: Any, where: str) -> Any:
 
 def from_dict(data: dict[str, Any], source: str = "<config>",
               origins: typing.Mapping[str, str] | None = None, study: str | None = None) -> Config:
-    """Build a Config from nested dicts and check the rules between its keys (pcnav.rules);
+    """Build a Config from nested dicts and check the rules between its keys (RULES);
     errors are prefixed by ``source`` and by the ``origins`` (``section.key`` -> the
     command-line text that set it) of the keys they name. study: the STUDY_SECTIONS section
     the caller reads itself (skipped; any other is an error)."""
@@ -146,9 +170,18 @@ def from_dict(data: dict[str, Any], source: str = "<config>",
             built[name] = section_from_dict(hints[name], value, name)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
-    from pcnav.rules import check_rules  # the rules read Config's sections
     check_rules(cfg := Config(**built), source, origins or {})
     return cfg
+
+
+def check_rules(cfg: Config, source: str, origins: typing.Mapping[str, str]) -> None:
+    """Raise a one-line ConfigError for the first rule ``cfg`` breaks, naming ``source``
+    (the file), the command-line overrides of its keys (``origins``: ``section.key`` ->
+    e.g. ``--set robot.step=0.3``) and the keys."""
+    for keys, reason in (broken for check in RULES for broken in check(cfg)):
+        given = list(dict.fromkeys(origins[k] for k in keys if k in origins))
+        where = f"{source} with {' '.join(given)}" if given else source
+        raise ConfigError(f"{where}: {', '.join(keys)}: {reason}")
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:

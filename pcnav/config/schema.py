@@ -2,8 +2,8 @@
 
 Every default (docs/model.md section 10) lives here, and only here.
 
-A config file is TOML, a table per section below (``[learning]``, ...; a study's own section of
-:data:`STUDY_SECTIONS` for its command only). Every key is optional; unknown keys, wrong types
+A config file is TOML, a table per section below (``[learning]``, ...; a study's own section
+for its command only, pcnav.config.loading). Every key is optional; unknown keys, wrong types
 and values out of range are errors naming the file and the key. Units: m, rad, actions, events.
 """
 
@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any, Literal
-
-STUDY_SECTIONS = {"rl": "pcnav compare-rl"}  # section -> the command that reads and checks it
 
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
@@ -182,6 +180,9 @@ class RobotConfig:
         "a [scanner] scan against the world file's walls, [scan_match]), 'true_pose' (a "
         "perfect once-per-action fix from the simulator: a ceiling for studies, no robot has "
         "it)")
+    localizations: list[Literal["odometry", "scan_match", "true_pose"]] = param(
+        [], "localizations a noise sweep compares at every level (pcnav.studies.noise_sweep; "
+        "empty: localization alone); 'pcnav run' uses 'localization' only")
     noise_levels: list[float] = param(
         [], "levels a noise sweep runs (pcnav.studies.noise_sweep), each setting both "
         "wheel_slip and encoder_noise; 'pcnav run' uses those two only", min=0.0, max=0.25)

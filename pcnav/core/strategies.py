@@ -27,14 +27,13 @@ import typing
 
 import numpy as np
 
-from pcnav.config import Config, ReplayConfig, ReplayStrategy
+from pcnav.config import Config, ReplayConfig, ReplayStrategy, footprint_of
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import ReplayStats, replay, replay_tables, transition_step
-from pcnav.geometry import Footprint
 
 STRATEGIES: tuple[str, ...] = typing.get_args(ReplayStrategy)
 """Every replay strategy, in the order of the config's documentation."""
@@ -45,7 +44,7 @@ def inhibitor_clearance(cfg: Config, wall_thickness: float) -> float:
     'centre-line' inhibitor; for 'footprint', the footprint's radius plus half a wall."""
     if cfg.learning.inhibitor == "centre-line":
         return 0.0
-    return Footprint.of(cfg.robot).radius + wall_thickness / 2.0
+    return footprint_of(cfg.robot).radius + wall_thickness / 2.0
 
 
 def new_path_matrix(cells: PlaceCells, world, cfg: Config) -> PathMatrix:

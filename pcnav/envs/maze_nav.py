@@ -44,10 +44,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from pcnav.config import Config, RobotConfig, load_config
+from pcnav.config import Config, RobotConfig, footprint_of, load_config
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import PcnavError
-from pcnav.geometry import Footprint
 from pcnav.sim.simulator import Simulator
 from pcnav.sim.world import World, load_world
 from pcnav.sim.worldgen import generate_world
@@ -84,7 +83,7 @@ class MazeNavEnv(gym.Env):
         self.max_actions = cfg.protocol.max_actions if max_actions is None else int(max_actions)
         if self.max_actions < 1:
             raise EnvError(f"max_actions {self.max_actions}: must be >= 1")
-        self._footprint = Footprint.of(cfg.robot)
+        self._footprint = footprint_of(cfg.robot)
         self.world = self._load(world)
         self.cells = self._place_cells(self.world)
         self._with_cells = bool(place_cells)

@@ -16,7 +16,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from pcnav.config import Config
+from pcnav.config import Config, footprint_of
 from pcnav.core import numpy_arithmetic
 from pcnav.core.actor_critic import ActorCritic, Familiarity
 from pcnav.core.experience import ExperienceBuffer
@@ -26,7 +26,6 @@ from pcnav.core.place_cells import PlaceCells
 from pcnav.core.replay import ReplayStats
 from pcnav.core.strategies import new_experience_buffer, new_path_matrix, run_replay
 from pcnav.experiment.records import EpisodeRecord, TrialResult
-from pcnav.geometry import Footprint
 from pcnav.sim.planner import Lattice, optimal_path
 from pcnav.sim.simulator import Simulator
 from pcnav.sim.world import World, load_world
@@ -60,7 +59,7 @@ class Session:
 
     def __init__(self, cfg: Config):
         self.cfg = cfg
-        self.footprint = Footprint.of(cfg.robot)
+        self.footprint = footprint_of(cfg.robot)
         self._worlds: dict[str, World] = {}
         self._cells: dict[str, PlaceCells] = {}
         self._optimal: dict[str, list[np.ndarray]] = {}

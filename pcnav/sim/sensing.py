@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, footprint_of
 from pcnav.errors import ConfigError
-from pcnav.geometry import Footprint, action_mask
+from pcnav.geometry import action_mask
 from pcnav.sim.scene import WALL_GROUP, BulletClient
 
 
@@ -33,7 +33,7 @@ class RaySensor:
     """
 
     def __init__(self, client: BulletClient, robot: RobotConfig):
-        self.footprint = Footprint.of(robot)
+        self.footprint = footprint_of(robot)
         self.step = robot.step
         self.range = robot.ray_range
         if self.range <= robot.step + self.footprint.clearance:

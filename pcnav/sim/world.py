@@ -14,7 +14,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from pcnav.config import RobotConfig, WorldConfig
+from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
 from pcnav.files import atomic_path, tomllib
 from pcnav.geometry import Footprint, wall_distances, wall_edges
@@ -263,7 +263,7 @@ def load_world(path: str | Path, *, defaults: WorldConfig | None = None,
     """
     path = Path(path)
     cfg = defaults or WorldConfig()
-    footprint = footprint or Footprint.of(BODY)
+    footprint = footprint or footprint_of(BODY)
     try:
         if not path.is_file():
             raise WorldError("no such file")

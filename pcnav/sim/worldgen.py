@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from pcnav.config import WorldConfig
+from pcnav.config import WorldConfig, footprint_of
 from pcnav.errors import WorldError
 from pcnav.geometry import Footprint, segment_distances, wall_distances
 from pcnav.sim.world import BODY, World, validate
@@ -193,7 +193,7 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
     ...) is drawn.
     """
     cfg = cfg or WorldConfig()
-    footprint = footprint or Footprint.of(BODY)
+    footprint = footprint or footprint_of(BODY)
     lengths = wall_length or (cfg.wall_length, cfg.wall_length)
     if n_walls < 0:
         raise WorldError(f"--walls must be >= 0, not {n_walls}")

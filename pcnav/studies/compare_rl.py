@@ -39,7 +39,15 @@ from pathlib import Path
 import numpy as np
 
 from pcnav.bundled import config_file
-from pcnav.config import Config, from_dict, load_config, param, parse_override, section_from_dict
+from pcnav.config import (
+    Config,
+    from_dict,
+    load_config,
+    param,
+    parse_override,
+    section_from_dict,
+    study_section,
+)
 from pcnav.errors import ConfigError, PcnavError, critical_section
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.sweep import run_sweep, validate
@@ -56,6 +64,7 @@ CRITERIA = (1.0, 0.5)
 RL_EXTRA = "the rl extra: pip install torch==2.13.0, then pip install 'pcnav[rl]'"
 
 
+@study_section("rl", "pcnav compare-rl")
 @dataclass(frozen=True)
 class RLConfig:
     """The ``[rl]`` section of a compare-rl config: MaskablePPO's side of the study."""

@@ -19,13 +19,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from pcnav.config import Config
+from pcnav.config import Config, footprint_of
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
 from pcnav.experiment.records import write_run_config
 from pcnav.files import atomic_path
-from pcnav.geometry import Footprint
 from pcnav.report.plots import new_axes, save_figure
 from pcnav.sim.world import World, load_world
 
@@ -153,7 +152,7 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
     if not cfg.protocol.worlds:
         raise ConfigError("protocol.worlds: the detours experiment needs one world")
     world = load_world(cfg.protocol.worlds[0], defaults=cfg.world,
-                       footprint=Footprint.of(cfg.robot), step=cfg.robot.step)
+                       footprint=footprint_of(cfg.robot), step=cfg.robot.step)
     if not 1 <= cfg.detours.start <= len(world.starts):
         raise ConfigError(f"detours.start: {world.name} has starts 1-{len(world.starts)}, "
                           f"not {cfg.detours.start}")

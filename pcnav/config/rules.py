@@ -1,7 +1,8 @@
 """The rules between config keys, checked whenever a config is loaded, so a config that
-cannot run is refused before anything runs or is written.
+cannot run is refused before anything runs or is written; and what the robot's keys mean
+for its action mask (:func:`footprint_of`).
 
-A value alone is checked where its key is declared (type and bounds, pcnav.config);
+A value alone is checked where its key is declared (type and bounds, pcnav.config.schema);
 here are the rules that involve several keys (motion and shape, the step and the
 mask's reach, the footprint's rays and the walls, the physics step and the robot's
 speeds) and the strict bounds a key's inclusive ``min`` cannot say (> 0, 64 bits).
@@ -12,15 +13,12 @@ config.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping
-from typing import TYPE_CHECKING
+from collections.abc import Iterator
 
 from pcnav.bundled import urdf_dimensions
-from pcnav.errors import ConfigError
+from pcnav.config.loading import Config, register_rules
+from pcnav.config.schema import RobotConfig
 from pcnav.geometry import Footprint
-
-if TYPE_CHECKING:
-    from pcnav.config import Config
 
 INT64_MAX = 2**63 - 1
 """Budgets, trial counts and action caps are 64-bit integers in the kernels and the store."""
@@ -33,6 +31,23 @@ DYNAMIC_POSITIVE = ("wheel_torque", "max_speed", "max_acceleration", "max_turn_r
 SET_BODY = "--set robot.shape='\"body\"'"
 
 
+def footprint_of(robot: RobotConfig) -> Footprint:
+    """The footprint the action mask checks: the point robot (clearance = margin) or the
+    body (clearance = body_radius + margin ahead, rays over +-(body_radius + side_margin)
+    across).
+
+    ``side_margin`` is the sideways clearance kept along a move: with the default
+    (= margin) a heading error while driving cannot bring the body's side onto a wall
+    that runs just outside its footprint; with 0 the corridor is the body's own width,
+    and the robot rounds wall tips as closely as its body allows.
+    """
+    if robot.shape == "point":
+        return Footprint(radius=0.0, clearance=robot.margin, rays=1)
+    return Footprint(radius=robot.body_radius + robot.side_margin,
+                     clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)
+
+
+@register_rules
 def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
     """(keys, reason) of every rule ``cfg`` breaks, keys as ``section.key``."""
     robot, protocol = cfg.robot, cfg.protocol
@@ -67,9 +82,12 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
         yield ((*(f"robot.{k}" for k in noisy), "robot.motion"), "odometry noise needs "
                "robot.motion = \"dynamic\" (the kinematic robot moves exactly): use "
                "odometry_noise, or table1_dynamic with the noise set")
-    if robot.localization != "odometry" and not dynamic:
-        yield (("robot.localization", "robot.motion"), f"localization "
-               f"'{robot.localization}' corrects the odometry of a wheeled robot, and the "
+    corrected = [k for k, used in (("localization", {robot.localization}),
+                                   ("localizations", set(robot.localizations)))
+                 if used - {"odometry"}]
+    if corrected and not dynamic:
+        yield ((*(f"robot.{k}" for k in corrected), "robot.motion"), "localization other than "
+               "'odometry' corrects the odometry of a wheeled robot, and the "
                "kinematic robot moves exactly: it needs robot.motion = \"dynamic\" (use "
                "odometry_noise or table1_dynamic)")
     if dynamic:
@@ -98,7 +116,7 @@ def _mask_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
     """The action mask's rays: they reach past one step, lie below the walls' tops and
     lie close enough together that no wall end slips between them."""
     robot = cfg.robot
-    footprint = Footprint.of(robot)
+    footprint = footprint_of(robot)
     reach_keys = ("robot.margin",) if robot.shape == "point" else ("robot.body_radius",
                                                                     "robot.margin")
     needed = robot.step + footprint.clearance
@@ -163,13 +181,3 @@ def _dynamic_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
                f"off before the robot can drive one step: robot.action_timeout must exceed "
                f"step / max_speed = {robot.step / robot.max_speed:g} s, not "
                f"{robot.action_timeout:g}")
-
-
-def check_rules(cfg: Config, source: str, origins: Mapping[str, str]) -> None:
-    """Raise a one-line ConfigError for the first rule ``cfg`` breaks, naming ``source``
-    (the file), the command-line overrides of its keys (``origins``: ``section.key`` ->
-    e.g. ``--set robot.step=0.3``) and the keys."""
-    for keys, reason in broken_rules(cfg):
-        given = list(dict.fromkeys(origins[k] for k in keys if k in origins))
-        where = f"{source} with {' '.join(given)}" if given else source
-        raise ConfigError(f"{where}: {', '.join(keys)}: {reason}")
