@@ -209,17 +209,23 @@ def test_a_place_cell_file_edited_between_runs_is_refused(tmp_path, capsys):
 def test_temporaries_a_killed_figure_writer_left_are_removed(tmp_path):
     config = write_tiny_experiment(tmp_path)
     out = tmp_path / "out"
-    (out / "figures").mkdir(parents=True)
-    stale = [out / "figures" / ".tiny_fig5_optimal_paths.k2j_3h4g.png", out / ".table1.a1b2c3d4.md"]
+    flags = ["--out", str(out), "--workers", "1", "--trials", "1", "--budget", "0",
+             "--no-progress"]
+    assert main(["run", str(config), *flags]) == 0
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    stale = [out / "figures" / f".pcnav-tmp-{dead}-tiny_fig5_optimal_paths.png.k2j_3h4g.png",
+             out / f".pcnav-tmp-{dead}-table1.md.a1b2c3d4.md"]
     for path in stale:
         path.write_bytes(b"half a file")
-    keep = out / "figures" / ".my notes.png"
-    keep.write_text("the user's")
-    assert main(["run", str(config), "--out", str(out), "--workers", "1", "--trials", "1",
-                 "--budget", "0", "--no-progress"]) == 0
-    assert not any(p.exists() for p in stale) and keep.exists()
-    hidden = [p.name for p in out.rglob(".*") if p != keep]
-    assert hidden == [".pcnav.lock"] or hidden == []
+    keep = [out / "figures" / ".my notes.png", out / ".tiny_fig5.k2j_3h4g.png",
+            out / f".pcnav-tmp-{os.getpid()}-x.md.abcdefgh.md"]  # a live writer's
+    for path in keep:
+        path.write_text("not pcnav's to delete")
+    assert main(["run", str(config), *flags]) == 0
+    assert not any(p.exists() for p in stale) and all(p.exists() for p in keep)
+    hidden = sorted(p.name for p in out.rglob(".*") if p not in keep)
+    assert hidden in ([".pcnav-folder", ".pcnav.lock"], [".pcnav-folder"])
 
 
 def test_a_sweep_that_would_take_hours_says_so_first(capsys):

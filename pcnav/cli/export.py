@@ -14,7 +14,6 @@ import argparse
 from pathlib import Path
 
 from pcnav.cli.options import described
-from pcnav.errors import PcnavError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,18 +21,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                    **described(__doc__))
     parser.add_argument("folder", metavar="DIR", help="results folder of 'pcnav run'")
     parser.add_argument("--out", required=True, metavar="OUT",
-                        help="folder to write trajectories.csv into (made if missing)")
+                        help="folder to write trajectories.csv into: made if missing, else "
+                        "an empty folder or one of pcnav's")
     parser.set_defaults(func=export)
 
 
 def export(args: argparse.Namespace) -> int:
+    from pcnav.experiment.folder import check_out_dir, output_folder
     from pcnav.experiment.results import open_results, write_trajectories_csv
 
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise PcnavError(f"--out {out}: exists and is not a folder")
-    with open_results(args.folder) as results:
-        out.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out)
+    with open_results(args.folder) as results, output_folder(out):
         path, episodes = write_trajectories_csv(results, out / "trajectories.csv")
     print(f"trajectories: {path} ({episodes} episodes)")
     return 0

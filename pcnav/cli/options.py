@@ -98,6 +98,9 @@ def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list,
     workers = parse_workers(args.workers)
     out = results_folder(args.out, args.config)
     if args.tables_only:
+        from pcnav.experiment.folder import check_out_dir
+
+        check_out_dir(out)  # its tables are written only into a folder of pcnav's
         paths = write(out, variants_of(cfg))
     else:
         paths = run(cfg, out, source=args.config, workers=workers,

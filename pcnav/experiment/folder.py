@@ -1,5 +1,12 @@
-"""The results folder of a sweep: checked before anything is written into it, held by
-one sweep at a time, and cleared of what a killed sweep left half-written."""
+"""The results folder of a sweep: pcnav's own (made by it, or carrying its marker),
+checked before anything is written into it, held by one sweep at a time, and cleared
+of what a killed sweep left half-written.
+
+The contract: pcnav writes only into a folder it created, an empty one, or one that
+is already its own (it holds :data:`MARKER`, or a ``results.sqlite`` of an earlier
+pcnav, itself or one level down as a study's variants are); it never overwrites or
+deletes a file it did not write.
+"""
 
 from __future__ import annotations
 
@@ -21,22 +28,87 @@ LOCK = ".pcnav.lock"
 OWNER = ".pcnav.owner"
 """Who holds the lock: process id, host and start time, for the message of a refusal."""
 
+MARKER = ".pcnav-folder"
+"""The file that makes a folder pcnav's: written when pcnav first writes into it."""
 
-def check_out_dir(out_dir: Path) -> None:
+_OWN_FILES = (MARKER, LOCK, OWNER)
+
+
+def is_pcnav_folder(folder: Path) -> bool:
+    """Whether ``folder`` is pcnav's: it holds MARKER, or a results.sqlite (itself or in
+    a subfolder, a study's variant) that an earlier pcnav wrote."""
+    return ((folder / MARKER).is_file() or (folder / "results.sqlite").is_file()
+            or any((sub / "results.sqlite").is_file() for sub in folder.iterdir() if sub.is_dir()))
+
+
+def _foreign(folder: Path) -> list[str]:
+    """The entries of ``folder`` that are not pcnav's own lock, owner or marker files."""
+    return sorted(p.name for p in folder.iterdir() if not p.name.startswith(".pcnav"))
+
+
+def check_out_dir(out_dir: Path, flag: str = "--out") -> None:
     """Refuse, before anything is written, an --out that cannot become a results folder
-    pcnav writes into: it or a folder above it is a file, or the nearest existing
-    folder (or a stored results.sqlite) cannot be written."""
+    pcnav writes into: it or a folder above it is a file, the nearest existing folder
+    (or a stored results.sqlite) cannot be written, or it is a folder holding files
+    that pcnav did not write (see the module docstring)."""
     path = Path(os.path.abspath(out_dir))
     for existing in (path, *path.parents):
         if existing.exists():
             break
     if not existing.is_dir():
-        raise PcnavError(f"--out {out_dir}: {existing} is a file, not a folder")
+        raise PcnavError(f"{flag} {out_dir}: {existing} is a file, not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
-        raise PcnavError(f"--out {out_dir}: {existing} is not writable")
+        raise PcnavError(f"{flag} {out_dir}: {existing} is not writable")
+    if existing == path:
+        try:
+            foreign = [] if is_pcnav_folder(path) else _foreign(path)
+        except OSError as err:
+            raise PcnavError(f"{flag} {out_dir}: cannot read ({err.strerror})") from None
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise PcnavError(f"{flag} {out_dir}: a folder pcnav did not make, holding {shown}: "
+                             "pcnav writes only into a new or empty folder or one of its own")
     database = path / "results.sqlite"
     if database.exists() and not os.access(database, os.R_OK | os.W_OK):
-        raise PcnavError(f"--out {out_dir}: {database} is not writable")
+        raise PcnavError(f"{flag} {out_dir}: {database} is not writable")
+
+
+@contextmanager
+def output_folder(out_dir: str | Path, flag: str = "--out") -> Iterator[Path]:
+    """``out_dir`` made pcnav's for the block: checked (:func:`check_out_dir`), created
+    with any missing parents and stamped with MARKER. If the block fails, what this made
+    and nothing else was written beside is removed again: a refusal leaves no trace."""
+    path = Path(out_dir)
+    check_out_dir(path, flag)
+    made = [p for p in (path, *path.parents) if not p.exists()]
+    stamped = not (path / MARKER).exists()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        if stamped:
+            with atomic_path(path / MARKER) as tmp:
+                tmp.write_text("pcnav writes into this folder; it wrote the files of the "
+                               "names it uses here, and only those\n", encoding="utf-8")
+    except OSError as err:
+        raise PcnavError(f"{flag} {out_dir}: cannot create ({err.strerror})") from None
+    try:
+        yield path
+    except BaseException:
+        _undo(path, made, stamped)
+        raise
+
+
+def _undo(path: Path, made: list[Path], stamped: bool) -> None:
+    """Remove the marker :func:`output_folder` wrote and the folders it made, if nothing
+    but pcnav's own files was written into them (another sweep's lock is left alone)."""
+    if not stamped or any(p.name not in _OWN_FILES for p in path.iterdir()):
+        return
+    for name in _OWN_FILES if path in made else (MARKER,):
+        (path / name).unlink(missing_ok=True)
+    for folder in made:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 @contextmanager

@@ -42,7 +42,7 @@ from pcnav.experiment.identity import (
     sweep_identity,
     world_fingerprint,
 )
-from pcnav.experiment.records import EPISODE_COLUMNS, EpisodeRecord, TrialResult
+from pcnav.experiment.records import STORED_COLUMNS, EpisodeRecord, TrialResult, pose_errors
 from pcnav.report.tables import format_budget
 
 SCHEMA_VERSION = 1
@@ -73,6 +73,9 @@ CREATE TABLE IF NOT EXISTS checksums (
     sha256 TEXT NOT NULL, PRIMARY KEY (world, budget, trial));
 CREATE TABLE IF NOT EXISTS layouts (world TEXT PRIMARY KEY, sha256 TEXT NOT NULL);
 """
+
+_TABLES = ("meta", "worlds", "trials", "episodes", "replays", "snapshots")
+"""The tables every store has (checksums and layouts came later: a store may lack them)."""
 
 _TRIAL_ROWS = (
     "SELECT * FROM trials WHERE world = ? AND budget = ? AND trial = ?",
@@ -135,6 +138,11 @@ class ResultStore:
                 check = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
                 if check != "ok":
                     raise sqlite3.DatabaseError(check)
+                tables = {name for (name,) in self._db.execute(
+                    "SELECT name FROM sqlite_master WHERE type = 'table'")}
+                missing = [t for t in _TABLES if t not in tables]
+                if missing and (tables or readonly):
+                    raise sqlite3.DatabaseError(f"no table {missing[0]}")
             if readonly:
                 if self._meta("identity") is None:
                     raise sqlite3.DatabaseError("no sweep identity")
@@ -281,19 +289,22 @@ class ResultStore:
             self._verified.add(key)
 
     def episode_rows(self, keys: Iterable[tuple[str, int, int]] | None = None) -> list[dict]:
-        """Episode rows (the columns of EPISODE_COLUMNS), ordered by world, budget, trial,
+        """Episode rows (the columns of EPISODE_COLUMNS, the pose errors from the
+        trajectories), ordered by world, budget, trial,
         episode; only the trials in ``keys`` when given."""
         cursor = self._db.execute(
-            f"SELECT {', '.join(EPISODE_COLUMNS)} FROM episodes "
+            f"SELECT {', '.join(STORED_COLUMNS)}, true_xy, odometry_xy FROM episodes "
             "ORDER BY world, budget, trial, episode")
         wanted = self.stored_keys() if keys is None else set(keys)
         self.verify(wanted & self.stored_keys())
         rows = []
         for values in cursor:
-            row = dict(zip(EPISODE_COLUMNS, values, strict=True))
+            row = dict(zip(STORED_COLUMNS, values[:-2], strict=True))
             if (row["world"], row["budget"], row["trial"]) not in wanted:
                 continue
             row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
+            row["pose_error"], row["max_pose_error"] = pose_errors(_from_blob(values[-2]),
+                                                                   _from_blob(values[-1]))
             rows.append(row)
         return rows
 
@@ -303,9 +314,9 @@ class ResultStore:
         where, args = ("WHERE world = ? AND budget = ? AND trial = ? ", key) if key else ("", ())
         self.verify([key] if key else self.stored_keys())
         for values in self._db.execute(
-                f"SELECT {', '.join(EPISODE_COLUMNS)}, true_xy, odometry_xy FROM episodes "
+                f"SELECT {', '.join(STORED_COLUMNS)}, true_xy, odometry_xy FROM episodes "
                 f"{where}ORDER BY world, budget, trial, episode", args):
-            row = dict(zip(EPISODE_COLUMNS, values[:-2], strict=True))
+            row = dict(zip(STORED_COLUMNS, values[:-2], strict=True))
             row["reached_goal"], row["capped"] = bool(row["reached_goal"]), bool(row["capped"])
             yield EpisodeRecord(**row, true_xy=_from_blob(values[-2]),
                                 odometry_xy=_from_blob(values[-1]))

@@ -140,11 +140,18 @@ def write_rows(rows: Sequence[dict], columns: Sequence[str], csv_path: Path, md_
         tmp.write_text(markdown, encoding="utf-8")
 
 
+RUN_FILES = ("episodes.csv", "config.toml", "results.sqlite", "trajectories.csv")
+"""The files of a results folder besides its table (trajectories.csv: ``pcnav export``)."""
+
+
 def table_name(worlds: Iterable[str], experiment: str) -> str:
     """``table1`` when every world is one of the paper's mazes (the table is then the
-    paper's Table I), else the experiment's name."""
-    paper = all(PAPER_ALIASES.get(w, w) in PAPER_TABLE1 for w in worlds)
-    return "table1" if paper else experiment
+    paper's Table I), else the experiment's name; ``<name>_table`` when NAME.csv or
+    NAME.md would be one of the folder's other files (RUN_FILES, pcnav's hidden ones)."""
+    if all(PAPER_ALIASES.get(w, w) in PAPER_TABLE1 for w in worlds):
+        return "table1"
+    clash = {f"{experiment}.csv", f"{experiment}.md"} & set(RUN_FILES)
+    return f"{experiment}_table" if clash or experiment.startswith(".pcnav") else experiment
 
 
 def write_table1(rows: Iterable[dict], out_dir: str | Path,

@@ -19,10 +19,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from pcnav.bundled import world_file
 from pcnav.config import Config, footprint_of
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
+from pcnav.experiment.folder import output_folder
 from pcnav.experiment.records import write_run_config
 from pcnav.files import atomic_path
 from pcnav.report.plots import new_axes, save_figure
@@ -151,22 +153,24 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
     each whole or not at all."""
     if not cfg.protocol.worlds:
         raise ConfigError("protocol.worlds: the detours experiment needs one world")
-    world = load_world(cfg.protocol.worlds[0], defaults=cfg.world,
+    world = load_world(world_file(cfg.protocol.worlds[0]), defaults=cfg.world,
                        footprint=footprint_of(cfg.robot), step=cfg.robot.step)
     if not 1 <= cfg.detours.start <= len(world.starts):
         raise ConfigError(f"detours.start: {world.name} has starts 1-{len(world.starts)}, "
                           f"not {cfg.detours.start}")
     cells = PlaceCells.for_world(cfg.place_cells, world)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    write_run_config(cfg, out)
-    results = run_detours(cfg, world, cells)
-    fig = Figure(figsize=(4.4 * len(results), 6), layout="constrained")
-    FigureCanvasAgg(fig)
-    for ax, result in zip(fig.subplots(1, len(results), squeeze=False)[0], results, strict=True):
-        plot_detour(result, cells, world, fig=fig, ax=ax)
-    fig.suptitle("Strongest outgoing connection of each place cell after one scripted path")
-    save_figure(fig, out / "figures" / "detours.png", dpi=120)
-    with atomic_path(out / "detours.md") as tmp:
-        tmp.write_text(f"# Path-matrix property on {world.name} (Fig. 4)\n\n"
-                       + detours_table(results), encoding="utf-8")
+    with output_folder(out):
+        (out / "figures").mkdir(exist_ok=True)
+        write_run_config(cfg, out)
+        results = run_detours(cfg, world, cells)
+        fig = Figure(figsize=(4.4 * len(results), 6), layout="constrained")
+        FigureCanvasAgg(fig)
+        for ax, result in zip(fig.subplots(1, len(results), squeeze=False)[0], results,
+                              strict=True):
+            plot_detour(result, cells, world, fig=fig, ax=ax)
+        fig.suptitle("Strongest outgoing connection of each place cell after one scripted path")
+        save_figure(fig, out / "figures" / "detours.png", dpi=120)
+        with atomic_path(out / "detours.md") as tmp:
+            tmp.write_text(f"# Path-matrix property on {world.name} (Fig. 4)\n\n"
+                           + detours_table(results), encoding="utf-8")
     return results
