@@ -22,7 +22,7 @@ class WorldError(PcnavError):
 
 
 class Interrupted(BaseException):  # noqa: N818  (like KeyboardInterrupt, not an error)
-    """SIGINT or SIGTERM reached the command: it stops, keeping what is whole.
+    """SIGINT, SIGTERM or SIGHUP reached the command: it stops, keeping what is whole.
 
     A BaseException, so that no ``except Exception`` swallows it on the way up."""
 
@@ -39,7 +39,7 @@ class _Signals:
 
 
 def on_signal(signum: int, frame: object) -> None:
-    """The command line's handler of SIGINT and SIGTERM: raise :class:`Interrupted` at
+    """The command line's handler of SIGINT, SIGTERM and SIGHUP: raise :class:`Interrupted` at
     once, or, inside a :func:`critical_section`, as the section ends."""
     if _Signals.depth:
         _Signals.pending = _Signals.pending or signum
@@ -50,7 +50,7 @@ def on_signal(signum: int, frame: object) -> None:
 @contextmanager
 def critical_section() -> Iterator[None]:
     """Code a signal must not cut in two (a trial's transaction; waiting on futures,
-    whose locks an exception raised inside would leave held): a SIGINT or SIGTERM that
+    whose locks an exception raised inside would leave held): a SIGINT, SIGTERM or SIGHUP that
     arrives meanwhile raises :class:`Interrupted` when the block ends."""
     _Signals.depth += 1
     try:

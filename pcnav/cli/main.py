@@ -6,8 +6,10 @@ Every command ends in one of three ways (the error boundary of :func:`main`):
 - any exception: one line ``pcnav: error: <file or field>: <reason>`` on stderr and exit
   status 2 (``pcnav --debug`` re-raises exceptions that are not bad input, with their
   traceback);
-- SIGINT or SIGTERM: the command stops (a sweep's workers with it), keeps what is whole,
-  says so in one line and exits 128 + the signal number (130, 143).
+- SIGINT, SIGTERM or SIGHUP (its terminal closed): the command stops (a sweep's workers
+  with it), keeps what is whole, says so in one line and exits 128 + the signal number
+  (130, 143, 129). Whatever else ends it (SIGKILL, SIGQUIT), its local workers end too
+  (pcnav.experiment.backend).
 
 A reader that leaves early (``pcnav run ... | head -1``) does not stop a command: what
 it would have printed goes nowhere and the command finishes.
@@ -109,10 +111,10 @@ class PipeSafeStream:
 
 @contextmanager
 def command_environment() -> Iterator[None]:
-    """While a command runs: SIGINT and SIGTERM raise :class:`Interrupted` (see
+    """While a command runs: SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (see
     :func:`pcnav.errors.on_signal`), and stdout survives a reader that leaves. Both are
     restored afterwards."""
-    signals = (signal.SIGINT, signal.SIGTERM)
+    signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     if threading.current_thread() is not threading.main_thread():
         signals = ()  # only the main thread may handle signals
     saved = {s: signal.signal(s, on_signal) for s in signals}

@@ -1,8 +1,9 @@
 """Sweeps: every trial of a config (worlds x budgets x trials), run locally or on Dask.
 
 The parent process plans the trials, skips those already in ``results.sqlite``, hands
-the rest to workers (a process pool of ``workers`` processes, each with its own
-``Session`` and so its own PyBullet clients; or a Dask cluster) and stores each
+the rest to workers (:mod:`pcnav.experiment.backend`: a process pool of ``workers``
+processes, each with its own ``Session`` and so its own PyBullet clients; or a Dask
+cluster) and stores each
 ``TrialResult`` as it comes back: the parent is the single writer, and every trial is
 one transaction. A trial's result depends only on the config and the trial's
 identity (:func:`pcnav.experiment.trial.trial_seed`), never on the worker that ran it
@@ -11,54 +12,43 @@ or the order of completion, so any split of the work gives the same results.
 
 from __future__ import annotations
 
-import json
-import multiprocessing
 import os
-import signal
 import sys
 import threading
-from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Sequence
 from contextlib import closing
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from typing import IO, Any
 
-from pcnav.config import Config, from_dict
-from pcnav.errors import ConfigError, PcnavError, critical_section
-from pcnav.experiment.folder import check_out_dir, results_folder_lock
+import numpy as np
+
+from pcnav.bundled import world_file
+from pcnav.config import Config
+from pcnav.errors import ConfigError, critical_section
+from pcnav.experiment.backend import Backend, TrialSpec
+from pcnav.experiment.folder import check_out_dir, output_folder, results_folder_lock
 from pcnav.experiment.records import write_episodes_csv, write_run_config
 from pcnav.experiment.store import ResultStore
-from pcnav.experiment.trial import Session, TrialResult
+from pcnav.experiment.trial import Session
+from pcnav.files import check_input_file
 from pcnav.report.progress import advance, progress_bar
 from pcnav.report.tables import summary_line, table_name, write_table1
-
-START_METHOD = "spawn"
-"""Worker processes start fresh: forking a parent that holds PyBullet clients or numba
-threads is unsafe."""
-
-
-@dataclass(frozen=True, order=True)
-class TrialSpec:
-    """One trial to run: the world's file and name, the replay budget, the trial index."""
-
-    world: str
-    budget: int
-    trial: int
-    world_path: str = field(compare=False)
-
-    @property
-    def key(self) -> tuple[str, int, int]:
-        return (self.world, self.budget, self.trial)
+from pcnav.sim.localization import check_scanner_range
 
 
 def validate(cfg: Config, source: str = "<config>") -> Session:
     """Check what the config file cannot check alone; returns a Session with every world
-    loaded (and its place cells and optimal actions computed).
+    loaded (and its place cells and optimal actions computed). The session's config
+    names every world by its file: a bundled world's name (``M104``, or the default
+    ``worlds/M104.toml`` run outside the repository) by the bundled file.
 
     Raises ConfigError / WorldError naming ``source`` or the world file: an empty world
     or budget list, a repeated budget or world name, a world file that is missing or
-    does not load.
+    does not load, a place-cell file that is not a regular file of bounded size, place
+    cells that cover no part of the arena, a protocol.max_actions below a start's
+    optimum, a scanner that cannot see a wall from somewhere in a world.
     """
     protocol = cfg.protocol
     if not protocol.worlds:
@@ -72,20 +62,50 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
         raise ConfigError(f"{source}: protocol.trials: {protocol.trials:g} trials per world and "
                           f"budget make {planned:.3g} trials, more than a sweep plans "
                           f"({MAX_TRIALS:,})")
-    session = Session(cfg)
-    names: dict[str, str] = {}
+    worlds = []
     for i, path in enumerate(protocol.worlds):
-        if not Path(path).is_file():
+        if not world_file(path).is_file():
             raise ConfigError(f"{source}: protocol.worlds[{i}]: {path}: no such file, nor a "
                               "bundled world (pcnav list)")
+        worlds.append(str(world_file(path).resolve()) if not Path(path).is_file() else path)
+    cfg = replace(cfg, protocol=replace(protocol, worlds=worlds))
+    session = Session(cfg)
+    names: dict[str, str] = {}
+    for path in worlds:
         world = session.world(path)
         if world.name in names:
             raise ConfigError(f"{source}: protocol.worlds: {names[world.name]} and {path} "
                               f"are both named {world.name!r}")
         names[world.name] = path
-        session.cells(path)
-        session.optimal_actions(path)
+        _check_cells(cfg, world, source, partial(session.cells, path))
+        if cfg.robot.localization == "scan_match":
+            check_scanner_range(world, cfg.scanner, f"{source}: ")
+        optimum = max(session.optimal_actions(path))
+        if protocol.max_actions < optimum:
+            raise ConfigError(f"{source}: protocol.max_actions: {protocol.max_actions} is "
+                              f"below the {optimum} actions of {world.name}'s farthest start "
+                              "(every episode from it would be capped)")
     return session
+
+
+def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
+    """The world's place-cell file (if any) is a regular file of bounded size, and some
+    cell's field reaches into the arena. cells(): the world's PlaceCells."""
+    layout = cfg.place_cells.layout
+    key = f"{source}: place_cells.layout"
+    if layout == "uniform" and world.place_cells:
+        layout, key = world.place_cells, f"{world.source}: place_cells"
+    elif layout != "uniform" and world.source and not Path(layout).is_absolute():
+        layout = str(Path(world.source).parent / layout)
+    if layout != "uniform":
+        check_input_file(layout, key)
+    cells = cells()  # the session's PlaceCells, read only after the file's check
+    xmin, xmax, ymin, ymax = world.arena
+    gap = np.maximum(np.maximum(xmin - cells.centres[:, 0], cells.centres[:, 0] - xmax), 0) ** 2 \
+        + np.maximum(np.maximum(ymin - cells.centres[:, 1], cells.centres[:, 1] - ymax), 0) ** 2
+    if not np.any(gap < cells.radii ** 2):
+        raise ConfigError(f"{key}: no place cell's field reaches into the arena of "
+                          f"{world.name} {list(world.arena)}")
 
 
 MAX_TRIALS = 10_000_000
@@ -129,111 +149,6 @@ def plan(cfg: Config, session: Session) -> list[TrialSpec]:
             for trial in range(cfg.protocol.trials)]
 
 
-# --- workers ---------------------------------------------------------------------------
-
-_worker_session: Session | None = None
-
-
-def _init_worker(config: dict[str, Any]) -> None:
-    """Process-pool initialiser: one Session (one set of PyBullet clients) per process."""
-    global _worker_session
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers (Ctrl-C)
-    _worker_session = Session(from_dict(config, "<worker>"))
-
-
-def _run_in_worker(world_path: str, budget: int, trial: int) -> TrialResult:
-    return _worker_session.run_trial(world_path, budget, trial)
-
-
-_dask_sessions = threading.local()
-
-
-def _run_on_dask(config_json: str, world_path: str, budget: int, trial: int) -> TrialResult:
-    """A Dask task: one Session per worker thread and config, kept between tasks."""
-    sessions = getattr(_dask_sessions, "by_config", None)
-    if sessions is None:
-        sessions = _dask_sessions.by_config = {}
-    if config_json not in sessions:
-        sessions[config_json] = Session(from_dict(json.loads(config_json), "<dask worker>"))
-    return sessions[config_json].run_trial(world_path, budget, trial)
-
-
-class Backend:
-    """Where trials run: in this process, a local process pool, or a Dask cluster."""
-
-    def __init__(self, cfg: Config, session: Session, workers: int | None = None,
-                 scheduler: str | None = None):
-        self.cfg, self.session, self.scheduler = cfg, session, scheduler
-        self.workers = (os.cpu_count() or 1) if workers is None else workers
-        if self.workers < 1:
-            raise PcnavError(f"--workers {self.workers}: must be >= 1")
-        self._client = None
-        if scheduler is not None:
-            try:
-                from distributed import Client
-                self._client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError, ValueError) as err:
-                raise PcnavError(f"--scheduler {scheduler}: cannot connect ({err})") from None
-
-    def describe(self) -> str:
-        if self._client is not None:
-            return f"Dask scheduler {self.scheduler}"
-        return f"{self.workers} worker{'s' if self.workers > 1 else ''}"
-
-    def run(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
-        """Run ``specs``; yield each TrialResult as soon as it is done (any order)."""
-        if not specs:
-            return
-        if self._client is not None:
-            yield from self._run_dask(specs)
-        elif self.workers == 1:
-            for spec in specs:
-                yield self.session.run_trial(spec.world_path, spec.budget, spec.trial)
-        else:
-            yield from self._run_pool(specs)
-
-    def _run_pool(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)),
-                                   mp_context=multiprocessing.get_context(START_METHOD),
-                                   initializer=_init_worker, initargs=(self.cfg.to_dict(),))
-        try:
-            with critical_section():
-                pending = {pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
-                           for s in specs}
-            while pending:
-                with critical_section():  # a signal is raised after the wait, not inside
-                    done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                for future in done:
-                    yield future.result()
-        except BaseException:
-            # Stopped (a signal, an error storing a result): end the trials in flight now
-            # instead of waiting for them; they rerun on resume.
-            with critical_section():
-                for process in list((pool._processes or {}).values()):
-                    process.terminate()
-            raise
-        finally:
-            with critical_section():
-                pool.shutdown(wait=True, cancel_futures=True)
-
-    def _run_dask(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
-        from distributed import as_completed as dask_completed
-
-        config_json = json.dumps(self.cfg.to_dict(), sort_keys=True)
-        futures = [self._client.submit(_run_on_dask, config_json, s.world_path, s.budget,
-                                       s.trial, pure=False) for s in specs]
-        try:
-            for future in dask_completed(futures):
-                yield future.result()
-        finally:
-            self._client.cancel(futures)
-
-    def close(self) -> None:
-        if self._client is not None:
-            self._client.close()
-            self._client = None
-
-
 # --- the sweep -------------------------------------------------------------------------
 
 @dataclass
@@ -263,13 +178,13 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
     stdout = stdout or sys.stdout
     out_dir = Path(out_dir)
     session = validate(cfg, source)
+    cfg = session.cfg  # the worlds by their files
     check_out_dir(out_dir)
     warn_if_long(cfg, workers or (os.cpu_count() or 1))
     specs = plan(cfg, session)
     backend = Backend(cfg, session, workers, scheduler)
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        with results_folder_lock(out_dir), \
+        with output_folder(out_dir), results_folder_lock(out_dir), \
                 ResultStore.open(out_dir / "results.sqlite", cfg.to_dict()) as store:
             for path in cfg.protocol.worlds:
                 store.check_world(session.world(path), path, session.cells(path))
@@ -368,7 +283,8 @@ def run_variants(variants: dict[str, Config], out_dir: str | Path, *, source: st
     """Run (or resume) one ordinary sweep per variant of a config, each into
     ``out_dir/<name>/`` with the identity checks of ``pcnav run`` (the budget curve's
     strategies, the noise sweep's levels)."""
-    for name, cfg in variants.items():
-        print(f"--- {name}", flush=True)
-        run_sweep(cfg, Path(out_dir) / name, source=source, workers=workers, figures=False,
-                  progress=progress)
+    with output_folder(out_dir):
+        for name, cfg in variants.items():
+            print(f"--- {name}", flush=True)
+            run_sweep(cfg, Path(out_dir) / name, source=source, workers=workers,
+                      figures=False, progress=progress)

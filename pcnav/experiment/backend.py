@@ -1,0 +1,180 @@
+"""Where a sweep's trials run: in this process, a local process pool, or a Dask cluster.
+
+Local workers die with the process that started them, however it ends (SIGKILL,
+SIGHUP, SIGQUIT included): each asks the kernel for a signal when its parent dies
+(Linux's parent-death signal) and, beside it, polls its parent's process id.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Any
+
+from pcnav.config import Config, from_dict
+from pcnav.errors import PcnavError, critical_section
+from pcnav.experiment.trial import Session, TrialResult
+
+
+@dataclass(frozen=True, order=True)
+class TrialSpec:
+    """One trial to run: the world's file and name, the replay budget, the trial index."""
+
+    world: str
+    budget: int
+    trial: int
+    world_path: str = field(compare=False)
+
+    @property
+    def key(self) -> tuple[str, int, int]:
+        return (self.world, self.budget, self.trial)
+
+
+START_METHOD = "spawn"
+"""Worker processes start fresh: forking a parent that holds PyBullet clients or numba
+threads is unsafe."""
+
+PARENT_POLL_SECONDS = 1.0
+"""How often a worker checks that its parent is alive (s), where no parent-death
+signal exists."""
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int) -> None:
+    """Make this process (a worker of ``parent``) end when its parent does: SIGKILL on
+    the parent's death (Linux, prctl PR_SET_PDEATHSIG), and a thread polling the parent
+    every PARENT_POLL_SECONDS (other systems; a worker whose kernel holds the GIL is
+    seen between kernels). A parent already gone ends the worker at once."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before the signal was asked for
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL_SECONDS)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="pcnav-parent-watch", daemon=True).start()
+
+
+_worker_session: Session | None = None
+
+
+def _init_worker(config: dict[str, Any], parent: int) -> None:
+    """Process-pool initialiser: one Session (one set of PyBullet clients) per process,
+    ending with its ``parent``."""
+    global _worker_session
+    die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers (Ctrl-C)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)  # (a closed terminal): the parent does
+    _worker_session = Session(from_dict(config, "<worker>"))
+
+
+def _run_in_worker(world_path: str, budget: int, trial: int) -> TrialResult:
+    return _worker_session.run_trial(world_path, budget, trial)
+
+
+_dask_sessions = threading.local()
+
+
+def _run_on_dask(config_json: str, world_path: str, budget: int, trial: int) -> TrialResult:
+    """A Dask task: one Session per worker thread and config, kept between tasks."""
+    sessions = getattr(_dask_sessions, "by_config", None)
+    if sessions is None:
+        sessions = _dask_sessions.by_config = {}
+    if config_json not in sessions:
+        sessions[config_json] = Session(from_dict(json.loads(config_json), "<dask worker>"))
+    return sessions[config_json].run_trial(world_path, budget, trial)
+
+
+class Backend:
+    """Where trials run: in this process, a local process pool, or a Dask cluster."""
+
+    def __init__(self, cfg: Config, session: Session, workers: int | None = None,
+                 scheduler: str | None = None):
+        self.cfg, self.session, self.scheduler = cfg, session, scheduler
+        self.workers = (os.cpu_count() or 1) if workers is None else workers
+        if self.workers < 1:
+            raise PcnavError(f"--workers {self.workers}: must be >= 1")
+        self._client = None
+        if scheduler is not None:
+            try:
+                from distributed import Client
+                self._client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError, ValueError) as err:
+                raise PcnavError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+
+    def describe(self) -> str:
+        if self._client is not None:
+            return f"Dask scheduler {self.scheduler}"
+        return f"{self.workers} worker{'s' if self.workers > 1 else ''}"
+
+    def run(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+        """Run ``specs``; yield each TrialResult as soon as it is done (any order)."""
+        if not specs:
+            return
+        if self._client is not None:
+            yield from self._run_dask(specs)
+        elif self.workers == 1:
+            for spec in specs:
+                yield self.session.run_trial(spec.world_path, spec.budget, spec.trial)
+        else:
+            yield from self._run_pool(specs)
+
+    def _run_pool(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)),
+                                   mp_context=multiprocessing.get_context(START_METHOD),
+                                   initializer=_init_worker,
+                                   initargs=(self.cfg.to_dict(), os.getpid()))
+        try:
+            with critical_section():
+                pending = {pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
+                           for s in specs}
+            while pending:
+                with critical_section():  # a signal is raised after the wait, not inside
+                    done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield future.result()
+        except BaseException:
+            # Stopped (a signal, an error storing a result): end the trials in flight now
+            # instead of waiting for them; they rerun on resume.
+            with critical_section():
+                for process in list((pool._processes or {}).values()):
+                    process.terminate()
+            raise
+        finally:
+            with critical_section():
+                pool.shutdown(wait=True, cancel_futures=True)
+
+    def _run_dask(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+        from distributed import as_completed as dask_completed
+
+        config_json = json.dumps(self.cfg.to_dict(), sort_keys=True)
+        futures = [self._client.submit(_run_on_dask, config_json, s.world_path, s.budget,
+                                       s.trial, pure=False) for s in specs]
+        try:
+            for future in dask_completed(futures):
+                yield future.result()
+        finally:
+            self._client.cancel(futures)
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
