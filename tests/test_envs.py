@@ -322,3 +322,49 @@ def test_the_readme_example_runs_from_any_folder(tmp_path):
     assert outcome in ("goal reached", "capped")
     assert reward == ("reward 1.0" if outcome == "goal reached" else "reward 0.0")
     assert 0 < int(actions.split()[0]) <= 4000
+
+
+def test_stepping_after_a_time_limit_of_gym_make_is_an_error(make):
+    env = make(max_episode_steps=2)
+    env.reset(seed=0, options={"start": 1})
+    env.step(2)
+    assert env.step(2)[4]["actions"] == 2  # truncated by the TimeLimit
+    with pytest.raises(EnvError, match="call reset"):
+        env.step(2)
+    env.reset(seed=0)
+    env.step(2)  # a new episode runs
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"robot": "body"}, "^robot 'body': must be a pcnav.config.RobotConfig"),
+    ({"max_actions": 2.5}, "^max_actions 2.5: must be a whole number"),
+    ({"max_actions": True}, "^max_actions True: must be a whole number"),
+    ({"max_actions": float("nan")}, "^max_actions nan: must be a whole number"),
+    ({"max_actions": 0}, "^max_actions 0: must be a whole number >= 1"),
+    ({"world": 104}, "^world 104: must be a world file"),
+    ({"config": 3}, "^config 3: must be"),
+])
+def test_misuse_of_the_constructor_is_one_line_naming_the_argument(kwargs, message):
+    with pytest.raises(EnvError, match=message) as err:
+        MazeNavEnv(**kwargs)
+    assert "\n" not in str(err.value)
+
+
+def test_misuse_of_reset_is_one_line_naming_the_argument():
+    env = MazeNavEnv()
+    try:
+        for kwargs, message in (({"options": [1]}, "^options \\[1\\]: must be a dict"),
+                                ({"seed": -1}, "^seed -1: must be a whole number"),
+                                ({"seed": 1.5}, "^seed 1.5: must be a whole number")):
+            with pytest.raises(EnvError, match=message):
+                env.reset(**kwargs)
+    finally:
+        env.close()
+
+
+def test_a_bundled_world_is_accepted_by_name(make, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # outside the repository
+    env = make(world="M104")
+    assert env.unwrapped.world.name == "M104"
+    env.reset(seed=0, options={"world": "M204"})
+    assert env.unwrapped.world.name == "M204"

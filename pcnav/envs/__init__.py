@@ -23,13 +23,16 @@ ENV_ID = "pcnav/MazeNav-v0"
 
 def register(gymnasium: ModuleType) -> None:
     """Register ``pcnav/MazeNav-v0`` with ``gymnasium`` (once), with a TimeLimit of
-    ``protocol.max_actions`` (4000) steps: ``gym.make(..., max_episode_steps=N)``
-    changes it."""
+    ``protocol.max_actions`` (4000) steps (``gym.make(..., max_episode_steps=N)``
+    changes it) and, outermost, :class:`pcnav.envs.maze_nav.EpisodeGuard`."""
     from pcnav.config import ProtocolConfig
 
     if ENV_ID not in gymnasium.registry:
+        guard = gymnasium.envs.registration.WrapperSpec(
+            "EpisodeGuard", "pcnav.envs.maze_nav:EpisodeGuard", {})
         gymnasium.register(id=ENV_ID, entry_point="pcnav.envs.maze_nav:MazeNavEnv",
-                           max_episode_steps=ProtocolConfig().max_actions)
+                           max_episode_steps=ProtocolConfig().max_actions,
+                           additional_wrappers=(guard,))
 
 
 class _RegisterAfterLoading:

@@ -21,7 +21,8 @@ agent picks one of the 8 allocentric actions (action j: turn to heading j pi/4, 
   ``terminated`` at the goal; ``truncated`` after ``max_actions`` actions
   (``protocol.max_actions``, 4000, by default; ``gym.make`` also wraps the environment
   in a TimeLimit of 4000 steps, ``max_episode_steps=N`` to change it). Stepping an
-  episode that has ended, or before the first reset, raises :class:`EnvError`: call
+  episode that has ended (by the TimeLimit of ``gym.make`` too: see
+  :class:`EpisodeGuard`), or before the first reset, raises :class:`EnvError`: call
   ``reset()``. After ``close()``, ``reset``, ``step`` and ``render`` raise it too.
 - ``reset(seed=..., options={"start": k, "world": path})``: start k (1-based, the
   world's starts in order; default: one drawn from ``self.np_random``), heading 0;
@@ -44,6 +45,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from pcnav.bundled import world_file
 from pcnav.config import Config, RobotConfig, footprint_of, load_config
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import PcnavError
@@ -59,9 +61,10 @@ class EnvError(PcnavError, ValueError):
 class MazeNavEnv(gym.Env):
     """The maze navigation task (see the module docstring for the full contract).
 
-    world: a world file (pcnav TOML or the authors' XML), a ``World``, or None for the
-    open arena of ``config.world`` (the paper's M000); config: a ``pcnav.config.Config``,
-    a TOML config file, or None (every default); robot: replaces ``config.robot`` (e.g.
+    world: a world file (pcnav TOML or the authors' XML) or a bundled world's name
+    (``"M104"``), a ``World``, or None for the open arena of ``config.world`` (the
+    paper's M000); config: a ``pcnav.config.Config``, a TOML config file, or None (every
+    default); robot: replaces ``config.robot`` (e.g.
     ``RobotConfig(motion="dynamic", shape="body")``); place_cells: add the place-cell
     activations to the observation; max_actions: the step cap (None:
     ``config.protocol.max_actions``); render_mode: None or ``"rgb_array"``.
@@ -73,16 +76,25 @@ class MazeNavEnv(gym.Env):
                  config: Config | str | Path | None = None, *, robot: RobotConfig | None = None,
                  place_cells: bool = False, max_actions: int | None = None,
                  render_mode: str | None = None):
+        if config is not None and not isinstance(config, Config | str | Path):
+            raise EnvError(f"config {config!r}: must be a pcnav.config.Config, a config "
+                           "file or None")
         cfg = config if isinstance(config, Config) else load_config(config)
         if robot is not None:
+            if not isinstance(robot, RobotConfig):
+                raise EnvError(f"robot {robot!r}: must be a pcnav.config.RobotConfig, e.g. "
+                               "RobotConfig(shape='body')")
             cfg = dataclasses.replace(cfg, robot=robot)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise EnvError(f"render_mode {render_mode!r}: must be None or 'rgb_array'")
         self.cfg = cfg
         self.render_mode = render_mode
-        self.max_actions = cfg.protocol.max_actions if max_actions is None else int(max_actions)
-        if self.max_actions < 1:
-            raise EnvError(f"max_actions {self.max_actions}: must be >= 1")
+        if max_actions is None:
+            max_actions = cfg.protocol.max_actions
+        if isinstance(max_actions, bool) or not isinstance(max_actions, int | np.integer) \
+                or max_actions < 1:
+            raise EnvError(f"max_actions {max_actions!r}: must be a whole number >= 1")
+        self.max_actions = int(max_actions)
         self._footprint = footprint_of(cfg.robot)
         self.world = self._load(world)
         self.cells = self._place_cells(self.world)
@@ -114,8 +126,11 @@ class MazeNavEnv(gym.Env):
         if world is None:
             return generate_world(0, seed=0, cfg=self.cfg.world, footprint=self._footprint,
                                   step=robot.step, name="M000")
-        return load_world(world, defaults=self.cfg.world, footprint=self._footprint,
-                          step=robot.step)
+        if not isinstance(world, str | Path):
+            raise EnvError(f"world {world!r}: must be a world file, a bundled world's name "
+                           "(e.g. 'M104'), a World or None")
+        return load_world(world_file(world), defaults=self.cfg.world,
+                          footprint=self._footprint, step=robot.step)
 
     def _place_cells(self, world: World) -> PlaceCells:
         """The config's layout; a world that names its own layout uses that (as pcnav run)."""
@@ -141,6 +156,11 @@ class MazeNavEnv(gym.Env):
     # ------------------------------------------------------------------ the API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._check_open("reset")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+                                 or seed < 0):
+            raise EnvError(f"seed {seed!r}: must be a whole number >= 0 or None")
+        if options is not None and not isinstance(options, dict):
+            raise EnvError(f"options {options!r}: must be a dict or None")
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = sorted(set(options) - {"start", "world"})
@@ -235,3 +255,27 @@ class MazeNavEnv(gym.Env):
         return {"action_mask": self.action_masks(),
                 "true_pose": self._sim.true_pose().copy(), "start": self._start,
                 "actions": self._actions}
+
+
+class EpisodeGuard(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """The outermost wrapper of ``gym.make("pcnav/MazeNav-v0")``: once an episode has
+    ended (terminated, or truncated by the environment or by a TimeLimit of another
+    ``max_episode_steps``), step() raises :class:`EnvError` until reset()."""
+
+    def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+        self._ended = True
+
+    def reset(self, **kwargs):
+        result = self.env.reset(**kwargs)
+        self._ended = False
+        return result
+
+    def step(self, action):
+        if self._ended:
+            raise EnvError("MazeNavEnv: step() with no episode running (before the first "
+                           "reset, or after terminated or truncated): call reset()")
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._ended = bool(terminated or truncated)
+        return obs, reward, terminated, truncated, info
