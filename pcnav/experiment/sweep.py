@@ -104,8 +104,9 @@ def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
     gap = np.maximum(np.maximum(xmin - cells.centres[:, 0], cells.centres[:, 0] - xmax), 0) ** 2 \
         + np.maximum(np.maximum(ymin - cells.centres[:, 1], cells.centres[:, 1] - ymax), 0) ** 2
     if not np.any(gap < cells.radii ** 2):
-        raise ConfigError(f"{key}: no place cell's field reaches into the arena of "
-                          f"{world.name} {list(world.arena)}")
+        arena = ", ".join(f"{v:g}" for v in world.arena)
+        raise ConfigError(f"{key}: {layout}: no place cell's field reaches into the arena "
+                          f"[{arena}] of {world.name}")
 
 
 MAX_TRIALS = 10_000_000

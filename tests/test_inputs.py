@@ -1,0 +1,81 @@
+"""Inputs that enter a sweep: bundled world names wherever a world is named, place-cell
+files read only if they are regular files of bounded size, place cells that reach the
+arena, a step cap no start's optimum exceeds. A refusal names the key and the file,
+exits 2 and writes nothing."""
+
+import os
+
+import pytest
+from sweep_helpers import write_tiny_experiment
+
+from pcnav.bundled import worlds
+from pcnav.cli.main import main
+from pcnav.config import load_config
+from pcnav.errors import ConfigError
+from pcnav.experiment.sweep import validate
+from pcnav.files import MAX_INPUT_BYTES
+
+
+def refused(capsys, argv, *expected):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("pcnav: error: "), err
+    for text in expected:
+        assert text in err, err
+
+
+def files(folder):
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
+
+
+@pytest.mark.parametrize("layout", ["/dev/zero", "fifo", "big.csv", "far.csv"])
+def test_a_place_cell_file_that_cannot_be_a_layout_is_refused_naming_key_and_file(
+        tmp_path, capsys, layout):
+    config = write_tiny_experiment(tmp_path)
+    folder = tmp_path / "worlds"  # a config's layout is relative to the world's file
+    os.mkfifo(folder / "fifo")
+    with (folder / "big.csv").open("w") as big:
+        big.write("x,y,r\n")
+        big.write("0.1,0.1,0.1\n" * (MAX_INPUT_BYTES // 12 + 1))
+    (folder / "far.csv").write_text("x,y,r\n10,10,0.2\n-10,3,0.5\n")
+    before = files(tmp_path)
+    expected = {"/dev/zero": "not a regular file", "fifo": "not a regular file",
+                "big.csv": f"more than the {MAX_INPUT_BYTES:,}",
+                "far.csv": "no place cell's field reaches into the arena"}[layout]
+    refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1",
+                     "--set", f'place_cells.layout="{layout}"'], "place_cells.layout",
+            layout, expected)
+    assert files(tmp_path) == before
+
+
+def test_a_world_naming_a_fifo_as_its_cells_is_refused_naming_the_world(tmp_path, capsys):
+    config = write_tiny_experiment(tmp_path)
+    world = tmp_path / "worlds" / "tiny.toml"
+    os.mkfifo(tmp_path / "worlds" / "cells.csv")
+    world.write_text('place_cells = "cells.csv"\n' + world.read_text())
+    refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1"],
+            f"{world}: place_cells", "cells.csv")  # refused by the world's loader, not read
+
+
+def test_a_max_actions_below_a_starts_optimum_is_refused_up_front(tmp_path, capsys):
+    config = write_tiny_experiment(tmp_path)
+    refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1",
+                     "--set", "protocol.max_actions=3"], "protocol.max_actions: 3 is below")
+    assert not (tmp_path / "out").exists()
+
+
+def test_bundled_world_names_are_accepted_in_protocol_worlds(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # outside the repository
+    session = validate(load_config(None, ['protocol.worlds=["M104"]']))
+    try:
+        assert session.cfg.protocol.worlds == [str(worlds()["M104"].resolve())]
+    finally:
+        session.close()
+    session = validate(load_config(None))  # the default worlds/M000.toml ... M204
+    try:
+        assert [session.world(p).name for p in session.cfg.protocol.worlds] == \
+            ["M000", "M104", "M204"]
+    finally:
+        session.close()
+    with pytest.raises(ConfigError, match="protocol.worlds\\[0\\]: M999: no such file"):
+        validate(load_config(None, ['protocol.worlds=["M999"]']))
