@@ -91,7 +91,11 @@ def test_the_command_compares_two_results_folders(tmp_path, capsys):
 @pytest.mark.parametrize("flags, message", [
     (["--budget", "lots"], "--budget 'lots': not a number"),
     (["--budget", "5"], "no episodes 2-4 of budget 5"),
-    (["--budget", "0", "--resamples", "0"], "--resamples 0: must be >= 1"),
+    (["--budget", "0", "--resamples", "0"], "--resamples 0: must be in 1..1,000,000"),
+    (["--budget", "0", "--resamples", "1e12"], "--resamples '1e12': not an integer"),
+    (["--budget", "0", "--seed", "-1"], "--seed -1: must be >= 0"),
+    (["--budget", "0", "--name", "a|b"], "--name 'a|b': a column label"),
+    (["--budget", "0", "--name", "a\nb"], "--name 'a\\nb': a column label"),
 ])
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys, flags, message):
     base = stored_tiny_run(tmp_path, "--trials", "1", "--budget", "0")
@@ -99,3 +103,20 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys, flags, message):
     assert main(["compare", str(base), str(base), *flags]) == 2
     err = capsys.readouterr().err
     assert err.startswith("pcnav: error: ") and message in err and err.count("\n") == 1
+
+
+def test_two_folders_of_other_trials_are_refused(tmp_path, capsys):
+    base = stored_tiny_run(tmp_path / "base", "--trials", "2", "--budget", "1000")
+    other = stored_tiny_run(tmp_path / "other", "--trials", "2", "--budget", "1000",
+                            "--seed", "7")
+    capsys.readouterr()
+    assert main(["compare", str(base), str(other), "--budget", "1e3", "--out",
+                 str(tmp_path / "c.md")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "has seed" in err and "not the same trials" in err
+    assert not (tmp_path / "c.md").exists()
+    moved = stored_tiny_run(tmp_path / "moved", "--trials", "2", "--budget", "1000")
+    with ResultStore(moved / "results.sqlite") as store:  # as if another layout ran there
+        store._db.execute("UPDATE worlds SET fingerprint = 'another'")
+    assert main(["compare", str(base), str(moved), "--budget", "1e3"]) == 2
+    assert "world 'tiny' differs" in capsys.readouterr().err

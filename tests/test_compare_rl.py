@@ -17,7 +17,8 @@ from pcnav.config import load_config  # noqa: E402
 from pcnav.errors import ConfigError  # noqa: E402
 from pcnav.experiment.trial import Session  # noqa: E402
 from pcnav.studies import rl_agent  # noqa: E402
-from pcnav.studies.compare_rl import Unit, load_study, plan_units, ppo_unit  # noqa: E402
+from pcnav.studies.compare_rl import ppo_unit  # noqa: E402
+from pcnav.studies.compare_rl_units import Unit, load_study, plan_units  # noqa: E402
 
 RL_SECTION = """
 [rl]

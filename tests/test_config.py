@@ -4,7 +4,7 @@ import dataclasses
 
 import pytest
 
-import pcnav.studies.compare_rl  # noqa: F401  (registers its [rl] section)
+import pcnav.studies.compare_rl_units  # noqa: F401  (registers its [rl] section)
 from pcnav.config import Config, load_config, parse_override
 from pcnav.errors import ConfigError
 
@@ -108,7 +108,7 @@ def test_pcnav_config_prints_a_config_that_loads_back(tmp_path, capsys):
 
 def test_pcnav_config_prints_a_study_config_with_its_section(tmp_path, capsys):
     from pcnav.cli.main import main
-    from pcnav.studies.compare_rl import load_study
+    from pcnav.studies.compare_rl_units import load_study
 
     assert main(["config", "compare_rl", "--set", "rl.seeds=2"]) == 0
     printed = capsys.readouterr().out

@@ -1,9 +1,12 @@
 """The package's layers, read from its import graph (every import, at module level or
-inside a function): each layer imports only the layers below it, nothing imports the
-command line, and no module grows past ~400 lines."""
+inside a function): the graph has no cycle, not even inside a layer; each layer imports
+only the layers below it; nothing imports the command line; the report takes no
+experiment object untyped; and no module grows past ~400 lines."""
 
 import ast
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -44,7 +47,9 @@ def modules(root: Path) -> dict[str, Path]:
     return names
 
 
-def _imported(node: ast.AST, module: str, is_package: bool) -> list[str]:
+def _imported(node: ast.AST, module: str, is_package: bool, names: dict) -> list[str]:
+    """The modules an import statement imports: ``from a import b`` imports the module
+    ``a.b`` if there is one, else ``a`` (b is a name in it)."""
     if isinstance(node, ast.Import):
         return [alias.name for alias in node.names]
     if isinstance(node, ast.ImportFrom):
@@ -52,7 +57,7 @@ def _imported(node: ast.AST, module: str, is_package: bool) -> list[str]:
         if node.level:
             package = module.split(".") if is_package else module.split(".")[:-1]
             base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
-        return [f"{base}.{alias.name}" for alias in node.names] + [base]
+        return [f"{base}.{a.name}" if f"{base}.{a.name}" in names else base for a in node.names]
     return []
 
 
@@ -64,16 +69,60 @@ def import_graph(root: Path) -> tuple[dict[str, set[str]], dict[str, set[str]]]:
     for name, path in names.items():
         internal[name], external[name] = set(), set()
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            for target in _imported(node, name, path.name == "__init__.py"):
+            for target in _imported(node, name, path.name == "__init__.py", names):
                 if target.split(".")[0] != root.name:
                     if target:
                         external[name].add(target.split(".")[0])
                     continue
-                while target not in names:  # from pcnav.x import a_function -> pcnav.x
+                while target not in names:  # import pcnav.x.y where y is no module
                     target = target.rpartition(".")[0]
-                if target != name and target != root.name:
+                if target != name:
                     internal[name].add(target)
     return internal, external
+
+
+def cycles(internal: dict[str, set[str]]) -> list[list[str]]:
+    """Every import cycle: the strongly connected components of more than one module
+    (Tarjan's algorithm), each sorted, in name order."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found = []
+
+    def visit(module: str) -> None:
+        index[module] = low[module] = len(index)
+        stack.append(module)
+        for target in sorted(internal.get(module, ())):
+            if target not in index:
+                visit(target)
+                low[module] = min(low[module], low[target])
+            elif target in stack:
+                low[module] = min(low[module], index[target])
+        if low[module] == index[module]:
+            component = []
+            while not component or component[-1] != module:
+                component.append(stack.pop())
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for module in sorted(internal):
+        if module not in index:
+            visit(module)
+    return sorted(found)
+
+
+def untyped_experiment_objects(root: Path) -> list[str]:
+    """Parameters of report/ annotated ``Any`` other than matplotlib axes (``ax``): the
+    report names what it reads of an experiment (pcnav.report.sources)."""
+    found = []
+    for path in sorted((root / "report").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                arguments = node.args.posonlyargs + node.args.args + node.args.kwonlyargs
+                found += [f"{path.stem}.{node.name}({a.arg})" for a in arguments
+                          if "Any" in ast.unparse(a.annotation or ast.Constant(None))
+                          and a.arg != "ax"]
+    return found
 
 
 def layer(module: str) -> str:
@@ -92,7 +141,7 @@ def violations(internal: dict[str, set[str]], external: dict[str, set[str]]) -> 
         if layer(module) not in ALLOWED:
             found.append(f"{module}: in no layer")
             continue
-        for target in sorted(targets):
+        for target in sorted(targets - {"pcnav"}):  # the root's own imports are checked
             if layer(target) not in ALLOWED[layer(module)]:
                 found.append(f"{module} -> {target} ({layer(module)} may not import "
                              f"{layer(target)})")
@@ -101,8 +150,27 @@ def violations(internal: dict[str, set[str]], external: dict[str, set[str]]) -> 
     return found
 
 
+def test_the_import_graph_has_no_cycle():
+    assert cycles(import_graph(PACKAGE)[0]) == []
+
+
 def test_every_import_points_down_the_layers():
     assert violations(*import_graph(PACKAGE)) == []
+
+
+def test_the_report_takes_no_untyped_experiment_object():
+    assert untyped_experiment_objects(PACKAGE) == []
+
+
+def test_import_linter_finds_no_cycle():
+    """The same graph, as import-linter reads it (.importlinter: acyclic_siblings)."""
+    pytest.importorskip("importlinter")
+    done = subprocess.run([sys.executable, "-c", "import sys; from importlinter.cli import "
+                           "lint_imports_command as c; sys.argv = ['lint-imports', "
+                           "'--no-cache']; c()"], cwd=PACKAGE.parent, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Contracts: 1 kept, 0 broken." in done.stdout
 
 
 def test_the_checker_catches_a_forbidden_import(tmp_path):
@@ -123,6 +191,26 @@ def test_the_checker_catches_a_forbidden_import(tmp_path):
         "pcnav.core.replay -> pcnav.report.plots (core may not import report)",
         "pcnav.misc: in no layer",
         "pcnav.report.tables -> pcnav.experiment.trial (report may not import experiment)"]
+
+
+def test_the_checker_catches_a_cycle_inside_a_layer(tmp_path):
+    """A cycle inside one layer, closed by an import in a function (as both of the
+    package's cycles once were), is found; so is one through a package's re-exports."""
+    root = tmp_path / "pcnav"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    assert cycles(import_graph(root)[0]) == []
+    with (root / "core" / "alias.py").open("a") as handle:
+        handle.write("\n\ndef _tables():\n    from pcnav.core import replay\n"
+                     "    return replay\n")
+    (root / "geometry.py").write_text((root / "geometry.py").read_text()
+                                      + "\nfrom pcnav.config import RobotConfig\n")
+    found = cycles(import_graph(root)[0])
+    assert ["pcnav.core.alias", "pcnav.core.replay"] in found
+    assert any({"pcnav.config", "pcnav.config.rules", "pcnav.geometry"} <= set(c) for c in found)
+    assert untyped_experiment_objects(root) == []
+    (root / "report" / "tables.py").write_text((root / "report" / "tables.py").read_text()
+                                               + "\n\ndef f(store: Any, ax: Any):\n    pass\n")
+    assert untyped_experiment_objects(root) == ["tables.f(store)"]
 
 
 @pytest.mark.parametrize("module", sorted(modules(PACKAGE)))

@@ -4,6 +4,7 @@ folders of the same trials (pcnav.studies.compare).
 Per world and start (episodes 2-4, the budget's trials stored in both) and pooled: the
 median extra step ratio and quartiles of each folder, their capped episodes, and the
 difference and the ratio of the medians, each with a 95 % paired-bootstrap interval.
+Two folders whose trials differ (another seed, world layout or start) are refused.
 Prints the markdown table (the README's remedy table is ``pcnav compare results/table1
 results/table1_remedy --budget 16e6 --name "actor_bound = 10"``); ``--out`` also writes
 it to a file.
@@ -15,6 +16,9 @@ import argparse
 
 from pcnav.cli.options import described, integer, parse_budget
 from pcnav.errors import PcnavError
+
+MAX_RESAMPLES = 1_000_000
+"""The most bootstrap resamples (each holds one draw of every pair in memory)."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -38,11 +42,17 @@ def compare(args: argparse.Namespace) -> int:
     from pcnav.studies.compare import compare_folders
 
     resamples = integer("--resamples", args.resamples)
-    if resamples < 1:
-        raise PcnavError(f"--resamples {resamples}: must be >= 1")
+    if not 1 <= resamples <= MAX_RESAMPLES:
+        raise PcnavError(f"--resamples {resamples}: must be in 1..{MAX_RESAMPLES:,}")
+    seed = integer("--seed", args.seed)
+    if seed < 0:
+        raise PcnavError(f"--seed {seed}: must be >= 0")
+    if any(c in args.name for c in "|\r\n") or not args.name.strip():
+        raise PcnavError(f"--name {args.name!r}: a column label of the table: not empty, "
+                         "no '|' and no line break")
     if args.out is not None and not Path(args.out).resolve().parent.is_dir():
         raise PcnavError(f"--out {args.out}: no such folder {Path(args.out).resolve().parent}")
     print(compare_folders(args.baseline, args.remedy, parse_budget(args.budget), args.name,
-                          seed=integer("--seed", args.seed), resamples=resamples,
+                          seed=seed, resamples=resamples,
                           out=args.out), end="")
     return 0

@@ -20,6 +20,7 @@ from pcnav.cli.options import (
     parse_workers,
     results_folder,
 )
+from pcnav.studies.compare_rl_units import load_study  # (registers the [rl] section)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -43,7 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def compare_rl(args: argparse.Namespace) -> int:
     from pcnav.bundled import world_file
-    from pcnav.studies.compare_rl import load_study, run_compare_rl
+    from pcnav.studies.compare_rl import run_compare_rl
 
     overrides = list(args.overrides)
     if args.trials is not None:

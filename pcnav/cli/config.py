@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.config is not None and "rl" in _sections(args.config):
-        from pcnav.studies.compare_rl import load_study
+        from pcnav.studies.compare_rl_units import load_study
 
         cfg, rl = load_study(args.config, args.overrides)
         print(to_toml(cfg, {"rl": rl}), end="")

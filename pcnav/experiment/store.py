@@ -231,6 +231,15 @@ class ResultStore:
         """(world name, budget, trial) of every stored trial."""
         return set(self._db.execute("SELECT world, budget, trial FROM trials"))
 
+    def trial_seeds(self) -> dict[tuple[str, int, int], int]:
+        """(world name, budget, trial) -> the seed of every stored trial."""
+        return {(w, b, t): seed for w, b, t, seed in
+                self._db.execute("SELECT world, budget, trial, seed FROM trials")}
+
+    def world_fingerprints(self) -> dict[str, str]:
+        """World name -> the fingerprint of its layout (walls, starts, goal, arena)."""
+        return dict(self._db.execute("SELECT name, fingerprint FROM worlds"))
+
     def add_trial(self, result: Any, config: dict[str, Any]) -> None:
         """Store one ``TrialResult`` and the config it ran under, in one transaction."""
         key = (result.world, int(result.budget), int(result.trial))

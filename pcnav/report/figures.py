@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FixedLocator, FuncFormatter
 
 from pcnav.report.plots import new_axes, plot_world, save_figure
+from pcnav.report.sources import Trial, TrialKey, TrialStore, Worlds
 from pcnav.report.tables import PAPER_ALIASES, format_budget, paper_value
 from pcnav.report.trajectories import plot_episode_grid
 
@@ -93,8 +94,8 @@ def plot_optimal_paths(world, paths: Sequence[np.ndarray], fig: Figure | None = 
     return fig, ax
 
 
-def plot_trajectories(trials: Sequence[Any], world, optimal: Sequence[np.ndarray]) -> Figure:
-    """Fig. 7: the episodes of each ``TrialResult`` in ``trials``, one row per trial and
+def plot_trajectories(trials: Sequence[Trial], world, optimal: Sequence[np.ndarray]) -> Figure:
+    """Fig. 7: the episodes of each trial in ``trials``, one row per trial and
     one panel per episode; ``optimal``: the optimal path from each start."""
     return plot_episode_grid(
         world, [t.episodes for t in trials], optimal,
@@ -135,12 +136,12 @@ def plot_value_map(world, centres: np.ndarray, value: np.ndarray, fig: Figure | 
     return fig, ax
 
 
-def write_figures(store: Any, session: Any, specs: Sequence[Any],
+def write_figures(store: TrialStore, session: Worlds, specs: Sequence[TrialKey],
                   fig_dir: str | Path) -> list[Path]:
     """Write every figure of a sweep into ``fig_dir``; returns the PNG paths.
 
-    ``store``: the ResultStore; ``session``: the experiment's Session (worlds, place
-    cells, optimal paths); ``specs``: the sweep's TrialSpecs. Per world: Fig. 5, Fig. 6,
+    ``store``: the sweep's results; ``session``: its worlds (place cells, optimal
+    paths); ``specs``: its trials. Per world: Fig. 5, Fig. 6,
     Fig. 7 (the first trial of each budget) and the path matrix / value map after
     episode 1.
     """

@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from pcnav.report.plots import plot_world
+from pcnav.report.sources import Episode
 from pcnav.report.tables import format_budget
 
 TIME_CMAP = ListedColormap(colormaps["viridis"](np.linspace(0.0, 0.85, 256)), "time")
@@ -30,9 +31,9 @@ PANEL_SIZE = (3.3, 4.3)
 """Inches per panel (the arena is 2.2 x 3.0 m)."""
 
 
-def plot_episode(world, episode: Any, optimal: np.ndarray | None = None, *, ax: Any,
+def plot_episode(world, episode: Episode, optimal: np.ndarray | None = None, *, ax: Any,
                  title: str | None = None) -> Any:
-    """Draw one episode (an ``EpisodeRecord``: true_xy, odometry_xy (actions + 1, 2) m)
+    """Draw one episode (true_xy, odometry_xy (actions + 1, 2) m)
     on ``ax``; ``optimal``: the (M + 1, 2) optimal path from its start. Returns ax."""
     plot_world(world, fig=ax.figure, ax=ax)
     if optimal is not None:
@@ -58,15 +59,15 @@ def plot_episode(world, episode: Any, optimal: np.ndarray | None = None, *, ax: 
     return ax
 
 
-def has_odometry_error(episode: Any) -> bool:
+def has_odometry_error(episode: Episode) -> bool:
     """Whether the episode's odometry path differs from its true path (dynamic motion)."""
     return not np.allclose(episode.true_xy, episode.odometry_xy, atol=1e-9)
 
 
-def plot_episode_grid(world, rows: Sequence[Sequence[Any]], optimal: Sequence[np.ndarray],
+def plot_episode_grid(world, rows: Sequence[Sequence[Episode]], optimal: Sequence[np.ndarray],
                       *, row_labels: Sequence[str] | None = None,
                       title: str | None = None) -> Figure:
-    """Small multiples: ``rows`` of episodes (each an ``EpisodeRecord``), one panel each;
+    """Small multiples: ``rows`` of episodes, one panel each;
     ``optimal[k]``: the optimal path from start k + 1. One shared time colour bar and one
     legend for the whole figure."""
     n_rows, n_cols = len(rows), max(len(r) for r in rows)

@@ -13,6 +13,7 @@ trials for both). A ratio whose baseline median is 0 is inf, or 1 when both are 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -100,21 +101,60 @@ def comparison_markdown(rows: list[dict], name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def stored_rows(folder: str | Path) -> list[dict]:
-    """Every episode row of ``folder/results.sqlite`` (a results folder of ``pcnav run``)."""
+@dataclass
+class StoredSweep:
+    """What ``pcnav compare`` reads of a results folder: every episode row, each
+    trial's seed and each world's fingerprint."""
+
+    folder: str
+    rows: list[dict]
+    seeds: dict[tuple[str, int, int], int]
+    worlds: dict[str, str]
+
+
+def stored_sweep(folder: str | Path) -> StoredSweep:
+    """The episodes, seeds and worlds of ``folder/results.sqlite`` (of ``pcnav run``)."""
     path = Path(folder) / "results.sqlite"
     if not path.is_file():
         raise PcnavError(f"{folder}: no results.sqlite (run 'pcnav run' into it first)")
     with ResultStore.read(path) as store:
-        return store.episode_rows()
+        return StoredSweep(str(folder), store.episode_rows(), store.trial_seeds(),
+                           store.world_fingerprints())
+
+
+def check_paired(baseline: StoredSweep, remedy: StoredSweep, budget: int) -> None:
+    """Refuse two sweeps whose trials of ``budget`` are not the same trials: a world of
+    one name but another layout, a trial of other seeds, an episode from another start."""
+    both = f"{baseline.folder} and {remedy.folder}"
+    for world in sorted(baseline.worlds.keys() & remedy.worlds.keys()):
+        if baseline.worlds[world] != remedy.worlds[world]:
+            raise PcnavError(f"{both}: world {world!r} differs (walls, starts or goal): "
+                             "not the same trials")
+    keys = sorted(k for k in baseline.seeds.keys() & remedy.seeds.keys() if k[1] == budget)
+    for key in keys:
+        if baseline.seeds[key] != remedy.seeds[key]:
+            raise PcnavError(f"{both}: trial {key[2]} of {key[0]} has seed "
+                             f"{baseline.seeds[key]} in one, {remedy.seeds[key]} in the other "
+                             "(another protocol.seed?): not the same trials")
+    starts = {(r["world"], r["budget"], r["trial"], r["episode"]): r["start"]
+              for r in baseline.rows if r["budget"] == budget}
+    for r in remedy.rows:
+        key = (r["world"], r["budget"], r["trial"], r["episode"])
+        if key in starts and starts[key] != r["start"]:
+            raise PcnavError(f"{both}: episode {key[3]} of {key[0]} trial {key[2]} starts at "
+                             f"start {starts[key]} in one, {r['start']} in the other: "
+                             "not the same trials")
 
 
 def compare_folders(baseline: str | Path, remedy: str | Path, budget: int, name: str, *,
                     seed: int = 0, resamples: int = 2000, out: str | Path | None = None) -> str:
     """The paired comparison of two results folders at ``budget`` as markdown (per world
-    and start, then pooled); also written whole to ``out`` when given."""
-    rows = paired_comparison(stored_rows(baseline), stored_rows(remedy), budget, seed=seed,
-                             resamples=resamples, pooled=True)
+    and start, then pooled); also written whole to ``out`` when given. Refuses two
+    folders that are not of the same trials (:func:`check_paired`)."""
+    base, other = stored_sweep(baseline), stored_sweep(remedy)
+    check_paired(base, other, budget)
+    rows = paired_comparison(base.rows, other.rows, budget, seed=seed, resamples=resamples,
+                             pooled=True)
     if not rows:
         raise PcnavError(f"{baseline} and {remedy}: no episodes 2-4 of budget {budget} "
                          "stored in both")

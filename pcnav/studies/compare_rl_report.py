@@ -26,7 +26,7 @@ from pcnav.errors import PcnavError
 from pcnav.experiment.store import ResultStore
 from pcnav.report.plots import label_log_ratio_axis
 from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
-from pcnav.studies.compare_rl import CRITERIA, PROTOCOLS, RLConfig, identity, stored_units
+from pcnav.studies.compare_rl_units import CRITERIA, PROTOCOLS, RLConfig, identity, stored_units
 
 COLUMNS = ("maze", "start", "protocol", "n", "ratio_median", "ratio_q1", "ratio_q3",
            "env_steps", "steps_to_1", "reached_1", "steps_to_0.5", "reached_0.5",
