@@ -35,7 +35,9 @@ def test_generalization_runs_each_rule_and_tabulates_per_clutter_class(tmp_path,
         assert [int(group[c]["episodes"]) for c in ("no walls", "1 x 0.40 m", "all")] == [6, 6, 12]
         assert int(group["all"]["capped"]) == sum(
             int(group[c]["capped"]) for c in ("no walls", "1 x 0.40 m"))
-    assert "| familiarity | 1e3 | **all** | 2 | 12 |" in (out / "generalization.md").read_text()
+    table = (out / "generalization.md").read_text()
+    assert "| familiarity | 1e3 | **all** | 2 | 12 |" in table
+    assert "the cap of 60 actions" in table and "4000" not in table  # the config's cap
     # Rerunning resumes: every trial is stored, so nothing is computed again.
     capsys.readouterr()
     assert main(["generalization", str(config), "--out", str(out), "--workers", "1",

@@ -109,3 +109,9 @@ def test_summary_line_names_the_group_and_its_medians():
                     "1/4 episodes capped")
     rows = [dict(r, start=s, episode=s) for s in (1, 2) for r in rows]
     assert "ratio starts 1-2: 2.50 / 2.50; 2/8 episodes capped" in summary_line("M000", 0, rows)
+
+
+def test_the_table_says_what_the_cap_was():
+    md = table1_markdown(summarize(_rows()), cap=60)
+    assert "capped: episodes stopped at the cap of 60 actions" in md
+    assert "cap of" not in table1_markdown(summarize(_rows()))

@@ -219,7 +219,8 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             episodes_csv = write_episodes_csv(rows, out_dir / "episodes.csv")
             experiment = Path(source).stem if Path(source).is_file() else out_dir.name
             table_md, table_csv = write_table1(rows, out_dir, names,
-                                               table_name(names, experiment))
+                                               table_name(names, experiment),
+                                               cap=cfg.protocol.max_actions)
             pngs = []
             if figures:
                 from pcnav.report.figures import write_figures  # matplotlib only when asked for

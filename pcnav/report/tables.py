@@ -95,9 +95,18 @@ def format_budget(budget: int) -> str:
     return f"{budget // 10 ** exponent}e{exponent}"
 
 
-def table1_markdown(summaries: Sequence[dict]) -> str:
+def capped_note(cap: int | None) -> str:
+    """What 'capped' means in a table: an episode stopped at the cap before the goal."""
+    if cap is None:
+        return ""
+    return (f"; capped: episodes stopped at the cap of {cap} actions (protocol.max_actions) "
+            "before the goal, their ratio a lower bound")
+
+
+def table1_markdown(summaries: Sequence[dict], cap: int | None = None) -> str:
     """Table I as markdown: a row per world:start, per budget ours (median, IQR) and,
-    for a budget where the paper reports a value for some row, the paper's."""
+    for a budget where the paper reports a value for some row, the paper's; ``cap``:
+    the episodes' step cap, named in the note."""
     budgets = sorted({s["budget"] for s in summaries})
     with_paper = {s["budget"] for s in summaries if s["paper"] is not None}
     cells = {(s["world"], s["start"], s["budget"]): s for s in summaries}
@@ -123,7 +132,7 @@ def table1_markdown(summaries: Sequence[dict]) -> str:
                 line.append("" if s["paper"] is None else f"{s['paper']:.3f}")
         lines.append("| " + " | ".join(line) + " |")
     note = ("Median extra step ratio A/M - 1 over trials, with its interquartile range; "
-            "RB = replay events between two episodes")
+            "RB = replay events between two episodes" + capped_note(cap))
     note += "; 'paper': Table I of Hamilton et al." if with_paper else "."
     return "\n".join(lines) + "\n\n" + note + "\n"
 
@@ -155,13 +164,14 @@ def table_name(worlds: Iterable[str], experiment: str) -> str:
 
 
 def write_table1(rows: Iterable[dict], out_dir: str | Path,
-                 worlds: Sequence[str] | None = None, name: str = "table1") -> tuple[Path, Path]:
+                 worlds: Sequence[str] | None = None, name: str = "table1",
+                 cap: int | None = None) -> tuple[Path, Path]:
     """Write NAME.md and NAME.csv (the Table I layout) into ``out_dir``; returns both
-    paths."""
+    paths. cap: the episodes' step cap (protocol.max_actions), named in the note."""
     out_dir = Path(out_dir)
     summaries = summarize(rows, worlds)
     md_path, csv_path = out_dir / f"{name}.md", out_dir / f"{name}.csv"
-    write_rows(summaries, TABLE_COLUMNS, csv_path, md_path, table1_markdown(summaries))
+    write_rows(summaries, TABLE_COLUMNS, csv_path, md_path, table1_markdown(summaries, cap))
     return md_path, csv_path
 
 

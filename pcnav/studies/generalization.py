@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pcnav.bundled import world_file
 from pcnav.config import Config
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.experiment.store import ResultStore
@@ -90,14 +91,14 @@ def generalization_rows(cfg: Config, out_dir: str | Path, rules: list[str]) -> l
     then one pooled over every class."""
     classes = {}
     for path in cfg.protocol.worlds:
-        world = load_world(path)
+        world = load_world(world_file(path))
         classes[world.name] = clutter_class(world)
     rows = []
     for rule in rules:
         database = Path(out_dir) / rule / "results.sqlite"
         if not database.is_file():
             continue
-        with ResultStore(database) as store:
+        with ResultStore.read(database) as store:
             later = [r for r in store.episode_rows() if r["episode"] >= 2]
         for budget, group in sorted(group_rows(later, lambda r: r["budget"]).items()):
             by_class = group_rows(group, lambda r: classes.get(r["world"]))
@@ -119,10 +120,12 @@ def _summary(rule: str, budget: int, label: str, key, episodes: list[dict]) -> d
             "capped_share": capped / len(episodes), "median": median, "q1": q1, "q3": q3}
 
 
-def generalization_markdown(rows: list[dict]) -> str:
+def generalization_markdown(rows: list[dict], cap: int) -> str:
+    """The table of :func:`generalization_rows`; cap: protocol.max_actions."""
     lines = ["Episodes 2-4 of every trial: median extra step ratio [Q1, Q3], and the capped "
-             "episodes (4000 actions) out of all, per clutter class (wall count x wall "
-             "length). RB = 0 is run once: the rules differ only after replay.", "",
+             f"episodes (stopped at the cap of {cap} actions before the goal) out of all, per "
+             "clutter class (wall count x wall length). RB = 0 is run once: the rules differ "
+             "only after replay.", "",
              "| rule | RB | clutter class | worlds | episodes | median [Q1, Q3] | capped |",
              "|---" * 7 + "|"]
     for r in rows:
@@ -182,7 +185,8 @@ def write_generalization(cfg: Config, out_dir: str | Path, rules: list[str]) -> 
     if not rows:
         raise PcnavError(f"{out_dir}: no stored results of the rules {', '.join(rules)}")
     paths = [out_dir / f"generalization.{ext}" for ext in ("csv", "md", "png")]
-    write_rows(rows, COLUMNS, paths[0], paths[1], generalization_markdown(rows))
+    write_rows(rows, COLUMNS, paths[0], paths[1],
+               generalization_markdown(rows, cfg.protocol.max_actions))
     fig, _ = plot_generalization(rows)
     save_figure(fig, paths[2])
     return paths
