@@ -1,5 +1,8 @@
 """``pcnav animate``: a GIF of a stored trial, frame counts, the greedy field, bad input."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -81,7 +84,11 @@ def test_the_greedy_field_has_one_arrow_per_learned_cell_along_its_action(result
     (["{results}", "--trial", "0", "--budget", "0", "--world", "M204"],
      "--world M204: no such world in the results (stored: tiny)"),
     (["{results}", "--trial", "zero", "--budget", "0"], "--trial 'zero': not an integer"),
-    (["{results}", "--trial", "0", "--budget", "0", "--fps", "0"], "--fps 0: must be > 0"),
+    (["{results}", "--trial", "0", "--budget", "0", "--fps", "0"],
+     "--fps 0: must be in 0.01..100"),
+    (["{results}", "--trial", "0", "--budget", "0", "--fps", "1e12"], "--fps 1e+12: must be in"),
+    (["{results}", "--trial", "0", "--budget", "0", "--fps", "101"], "--fps 101: must be in"),
+    (["{results}", "--trial", "0", "--budget", "0", "--fps", "nan"], "--fps nan: must be in"),
     (["{results}", "--trial", "0", "--budget", "0", "--frames-per-episode", "1"],
      "--frames-per-episode 1: must be >= 2"),
 ])
@@ -105,3 +112,14 @@ def test_a_bad_out_path_is_refused_before_anything_is_drawn(results, tmp_path, c
                  "--out", str(tmp_path / out)]) == 2
     assert message in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_gif_a_killed_animate_left_half_written_goes_with_the_next_write(results, tmp_path):
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    stale = tmp_path / f".pcnav-tmp-{ended}-trial.gif.k2j_3h4g.gif"
+    stale.write_bytes(b"GIF89a half")  # what SIGKILL inside animate leaves
+    assert main(["animate", str(results), "--trial", "0", "--budget", "0", "--out",
+                 str(tmp_path / "trial.gif"), "--frames-per-episode", "2",
+                 "--no-progress"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial.gif"]

@@ -167,6 +167,10 @@ def _field_for(episode: int, snapshot: dict) -> tuple[np.ndarray | None, np.ndar
         "greedy field as the episode began"
 
 
+MIN_FPS, MAX_FPS = 0.01, 100.0
+"""The frame rates a GIF can hold: a frame lasts 1 to 65535 hundredths of a second."""
+
+
 def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
                   frames_per_episode: int = 100, dpi: int = 80, progress: bool = False) -> int:
     """Write the GIF of a trial's episodes to ``out``; returns the number of frames.
@@ -180,8 +184,9 @@ def animate_trial(data: TrialAnimation, out: str | Path, *, fps: float = 10.0,
         raise AnimationError(f"--out {out}: must be a .gif file")
     if not out.resolve().parent.is_dir():
         raise AnimationError(f"--out {out}: no such folder {out.resolve().parent}")
-    if not fps > 0:
-        raise AnimationError(f"--fps {fps:g}: must be > 0")
+    if not MIN_FPS <= fps <= MAX_FPS:
+        raise AnimationError(f"--fps {fps:g}: must be in {MIN_FPS:g}..{MAX_FPS:g} (a GIF "
+                             "frame lasts a whole number of 1/100 s, at most 655 s)")
     result = data.trial
     plan = [frame_indices(ep.actions, frames_per_episode) for ep in result.episodes]
     view = TopView(data.world, data.robot_radius, data.cells, dpi=dpi)
