@@ -28,6 +28,13 @@ def test_generate_is_deterministic_and_check_reads_it(tmp_path, capsys):
     assert "min_actions" in capsys.readouterr().out
 
 
+def test_generate_says_what_it_is_doing_also_off_a_terminal(tmp_path, capsys):
+    assert main(["world", "generate", "--walls", "2", "--seed", "1", "--out",
+                 str(tmp_path / "w.toml")]) == 0
+    err = capsys.readouterr().err  # (captured: not a terminal)
+    assert err.startswith("pcnav: world generate: drawing up to 200 layouts of 2 walls")
+
+
 def test_failures_exit_2_with_one_line_and_write_nothing(tmp_path, capsys):
     out = tmp_path / "big.toml"
     assert main(["world", "generate", "--walls", "500", "--seed", "1", "--out", str(out)]) == 2
@@ -124,6 +131,9 @@ def test_generate_new_options_record_their_command(tmp_path, capsys):
     (["--wall-length", "-1"], "expected a length"),
     (["--random-starts", "40"], "40 starts and goal cannot be 1 m apart"),
     (["--random-starts", "2", "--min-distance", "0.05"], "must exceed the goal radius"),
+    (["--random-starts", "2", "--min-distance", "nan"], "--min-distance nan: must be a finite"),
+    (["--random-goal", "--min-distance", "inf"], "--min-distance inf: must be a finite"),
+    (["--min-distance", "-1"], "--min-distance -1: must be a finite"),
 ])
 def test_impossible_generate_requests_exit_2(tmp_path, capsys, argv, message):
     out = tmp_path / "w.toml"

@@ -102,13 +102,25 @@ def generate(args: argparse.Namespace) -> int:
     if args.name is not None:
         check_name(args.name, "--name")
     lengths = _wall_length(args.wall_length)
-    # Progress on a terminal: every layout drawn is checked by the planner from every start.
+    if not 0 <= args.min_distance < float("inf"):
+        raise PcnavError(f"--min-distance {args.min_distance:g}: must be a finite number "
+                         ">= 0 (m)")
+    # Progress on a terminal, else one line as the first layout is drawn (the request
+    # passed generate_world's checks): every layout drawn is checked by the planner from
+    # every start, which can take minutes.
     with tqdm(total=MAX_LAYOUTS, desc=f"{args.walls} walls, layouts tried", unit="layout",
               file=sys.stderr, leave=False, dynamic_ncols=True, disable=None) as bar:
+
+        def drawn(layout: int) -> None:
+            if layout == 1 and bar.disable:
+                print(f"pcnav: world generate: drawing up to {MAX_LAYOUTS} layouts of "
+                      f"{args.walls} walls, each checked by the planner from every start "
+                      "(this can take minutes)", file=sys.stderr, flush=True)
+            bar.update(layout - bar.n)
+
         world = generate_world(args.walls, args.seed, name=args.name, wall_length=lengths,
                                random_starts=args.random_starts, random_goal=args.random_goal,
-                               min_distance=args.min_distance,
-                               progress=lambda layout: bar.update(layout - bar.n))
+                               min_distance=args.min_distance, progress=drawn)
     options = [f"--walls {args.walls}"]
     if args.wall_length is not None:
         options.append(f"--wall-length {args.wall_length}")

@@ -12,6 +12,7 @@ the whole layout is redrawn.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -202,8 +203,8 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
                          f"not {lengths[0]:g}:{lengths[1]:g}")
     if random_starts < 0:
         raise WorldError(f"--random-starts must be >= 0, not {random_starts}")
-    if min_distance < 0:
-        raise WorldError(f"--min-distance must be >= 0, not {min_distance:g}")
+    if not 0 <= min_distance < math.inf:
+        raise WorldError(f"--min-distance must be a finite number >= 0 (m), not {min_distance:g}")
     _area_bound(n_walls, cfg, lengths[0])
     _point_bound(random_starts + bool(random_goal), cfg, min_distance)
     rng = np.random.default_rng(seed)
