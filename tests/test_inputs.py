@@ -79,3 +79,20 @@ def test_bundled_world_names_are_accepted_in_protocol_worlds(tmp_path, monkeypat
         session.close()
     with pytest.raises(ConfigError, match="protocol.worlds\\[0\\]: M999: no such file"):
         validate(load_config(None, ['protocol.worlds=["M999"]']))
+
+
+XML = """<?xml version="1.0"?><world>
+<wall x1="-1.1" y1="-1.5" x2="-1.1" y2="1.5" /><wall x1="-1.1" y1="1.5" x2="1.1" y2="1.5" />
+<wall x1="1.1" y1="-1.5" x2="1.1" y2="1.5" /><wall x1="-1.1" y1="-1.5" x2="1.1" y2="-1.5" />
+<wall x1="-0.5" y1="0.0" x2="-0.25" y2="0.0" />
+<startPositions><pos x="1.0" y="-1.4" w="0.0" /></startPositions>
+<feeder id="1" x="0.5" y="1.0" /></world>
+"""
+
+
+@pytest.mark.parametrize("number", ["1_0", "-0_5", "0.2_5"])
+def test_an_xml_number_with_an_underscore_is_refused(tmp_path, capsys, number):
+    world = tmp_path / "w.xml"
+    world.write_text(XML.replace('x2="-0.25"', f'x2="{number}"'))
+    refused(capsys, ["world", "check", str(world)], str(world),
+            f"wall 5 attribute 'x2' must be a number of metres, not '{number}'")

@@ -93,6 +93,8 @@ def _number(value: Any, where: str, text: bool = False) -> float:
             isinstance(value, str) and not text):
         raise WorldError(f"{where} must be a number, not {reprlib.repr(value)}")
     try:
+        if isinstance(value, str) and "_" in value:  # float() reads "1_0" as 10
+            raise ValueError(value)
         x = float(value)
     except (ValueError, OverflowError):
         raise WorldError(f"{where} must be a number of metres, not {reprlib.repr(value)}") from None
