@@ -96,3 +96,18 @@ def test_an_xml_number_with_an_underscore_is_refused(tmp_path, capsys, number):
     world.write_text(XML.replace('x2="-0.25"', f'x2="{number}"'))
     refused(capsys, ["world", "check", str(world)], str(world),
             f"wall 5 attribute 'x2' must be a number of metres, not '{number}'")
+
+
+@pytest.mark.parametrize(("key", "value", "field"), [
+    ("goal_radius", "1e300", "goal_radius"),
+    ("arena", "[-1e300, 1e300, -1e300, 1e300]", "arena[0]"),
+    ("goal", "[0.2, 1e7]", "goal[1]"),
+])
+def test_a_world_number_no_maze_could_have_is_refused_naming_it(tmp_path, capsys, key, value,
+                                                                 field):
+    write_tiny_experiment(tmp_path)
+    world = tmp_path / "worlds" / "tiny.toml"
+    world.write_text("\n".join(f"{key} = {value}" if line.startswith(f"{key} =") else line
+                               for line in world.read_text().splitlines()) + "\n")
+    refused(capsys, ["world", "check", str(world)], str(world),
+            f"{field} must be finite and within +-1e6 m")  # one line: no numpy warning
