@@ -25,12 +25,12 @@ import time
 import numpy as np
 from replay import cluttered_walls
 
-from pcnav.config import Config, footprint_of
+from pcnav.config import STRATEGIES, Config, footprint_of
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
-from pcnav.core.strategies import STRATEGIES, run_replay
+from pcnav.core.strategies import run_replay
 from pcnav.geometry import HEADINGS, action_mask, free_distances
 
 

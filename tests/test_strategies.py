@@ -6,13 +6,14 @@ and a step i -> j gives c_ij = atan(1/2) > 0, so expectations are hand-computabl
 """
 
 import math
+import typing
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scripted import FAR, isolated, random_walk_matrix
 
-from pcnav.config import Config, LearningConfig, ReplayConfig
+from pcnav.config import STRATEGIES, Config, LearningConfig, ReplayConfig, ReplayStrategy
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
 from pcnav.core.path_matrix import PathMatrix
@@ -20,7 +21,7 @@ from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import replay, replay_reference, replay_tables
 from pcnav.core.strategies import (
-    STRATEGIES,
+    RUNS,
     inhibitor_clearance,
     new_experience_buffer,
     new_path_matrix,
@@ -54,10 +55,18 @@ def strategy_replay(strategy, cells, matrix, ac, goal, budget, seed=0, experienc
     return run_replay(cfg, matrix, experience, cells, ac, goal, budget, seed, step=0.08)
 
 
-def test_strategies_are_the_configs():
-    assert STRATEGIES == ("path-matrix", "none", "max-connection", "johnson-redish",
-                          "experience", "prioritized")
+def test_strategies_are_the_configs_each_declared_once_and_run():
+    assert tuple(STRATEGIES) == ("path-matrix", "none", "max-connection", "johnson-redish",
+                                 "experience", "prioritized")
+    assert typing.get_args(ReplayStrategy) == tuple(STRATEGIES)
+    assert list(RUNS) == list(STRATEGIES)  # a run for every declared strategy, no other
     assert Config().replay.strategy == "path-matrix"
+    needs = {name: (s.buffer, s.matrix_rule, "shift" in s.bound_rules)
+             for name, s in STRATEGIES.items()}
+    assert needs == {"path-matrix": (False, "paper", True), "none": (False, "paper", True),
+                     "max-connection": (False, "paper", True),
+                     "johnson-redish": (False, "johnson-redish", True),
+                     "experience": (True, "paper", False), "prioritized": (False, "paper", False)}
 
 
 def test_none_replays_nothing():

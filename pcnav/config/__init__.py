@@ -8,7 +8,8 @@ and the key. Units: m, rad, actions, events.
 
 - :mod:`pcnav.config.schema`: the sections and their keys (:func:`param`);
 - :mod:`pcnav.config.loading`: :class:`Config`, TOML files, ``--set`` overrides, checks;
-- :mod:`pcnav.config.rules`: the rules between keys, and :func:`footprint_of`.
+- :mod:`pcnav.config.rules`: the rules between keys, and :func:`footprint_of`;
+- :mod:`pcnav.config.strategies`: the replay strategies and what each needs.
 """
 
 from pcnav.config.loading import (
@@ -37,9 +38,10 @@ from pcnav.config.schema import (
     WorldConfig,
     param,
 )
+from pcnav.config.strategies import STRATEGIES, Strategy
 
-__all__ = ["RULES", "STUDY_SECTIONS", "Config", "DetoursConfig", "LearningConfig",
+__all__ = ["RULES", "STRATEGIES", "STUDY_SECTIONS", "Config", "DetoursConfig", "LearningConfig",
            "PlaceCellConfig", "ProtocolConfig", "ReplayConfig", "ReplayStrategy", "RobotConfig",
-           "ScanMatchConfig", "ScannerConfig", "WorldConfig", "broken_rules", "check_rules",
-           "footprint_of", "from_dict", "load_config", "param", "parse_override",
+           "ScanMatchConfig", "ScannerConfig", "Strategy", "WorldConfig", "broken_rules",
+           "check_rules", "footprint_of", "from_dict", "load_config", "param", "parse_override",
            "register_rules", "section_from_dict", "study_section"]

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from pcnav.bundled import urdf_dimensions
 from pcnav.config.loading import Config, register_rules
 from pcnav.config.schema import RobotConfig
+from pcnav.config.strategies import STRATEGIES
 from pcnav.geometry import Footprint
 
 INT64_MAX = 2**63 - 1
@@ -74,9 +75,9 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
     if replay.bound_rule == "shift" and replay.actor_bound <= 0.0:
         yield (("replay.bound_rule", "replay.actor_bound"), "the 'shift' rule keeps the actor "
                "within actor_bound, which is 0 (unbounded): set replay.actor_bound > 0")
-    if replay.bound_rule == "shift" and replay.strategy in ("experience", "prioritized"):
-        yield (("replay.bound_rule", "replay.strategy"), "the 'shift' rule is applied by the "
-               f"path-matrix replay kernel only, not by '{replay.strategy}' replay")
+    if replay.bound_rule not in STRATEGIES[replay.strategy].bound_rules:
+        yield (("replay.bound_rule", "replay.strategy"), f"the '{replay.bound_rule}' rule is "
+               f"applied by the path-matrix replay kernel only, not by '{replay.strategy}' replay")
     noisy = [k for k in ("wheel_slip", "encoder_noise", "noise_levels") if getattr(robot, k)]
     if noisy and not dynamic:
         yield ((*(f"robot.{k}" for k in noisy), "robot.motion"), "odometry noise needs "

@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from pcnav.config.strategies import STRATEGIES, STRATEGIES_DOC
+
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
     """A config field with its documentation and (optional) inclusive bounds."""
@@ -71,8 +73,7 @@ class LearningConfig:
         "('johnson-redish' has no inhibitor at all)")
 
 
-ReplayStrategy = Literal["path-matrix", "none", "max-connection", "johnson-redish", "experience",
-                         "prioritized"]
+ReplayStrategy = Literal[tuple(STRATEGIES)]  # pcnav.config.strategies
 
 
 @dataclass(frozen=True)
@@ -80,11 +81,7 @@ class ReplayConfig:
     """Offline learning between episodes (docs/model.md sections 4-5)."""
 
     strategy: ReplayStrategy = param(
-        "path-matrix", "how replay events are produced: 'path-matrix' (the paper: softmax "
-        "over c_ij), 'none', 'max-connection' (always the strongest c_ij), 'johnson-redish' "
-        "(path matrix learned with P'_i(t+1), no inhibitor), 'experience' (online transitions "
-        "drawn uniformly from a buffer), 'prioritized' (prioritised sweeping over the path "
-        "matrix's pairs, largest |delta| first)")
+        "path-matrix", f"how replay events are produced: {STRATEGIES_DOC}")
     threshold: float = param(1e-4, "T: only connections c_ij > T are replayed")
     max_sequence_events: int = param(1000, "a replay sequence ends after this many events", min=1)
     transition: Literal["centres", "one-step"] = param(

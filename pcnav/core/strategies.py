@@ -14,6 +14,9 @@ pair and one TD(0) learning update with the online rule.
 - ``prioritized``: prioritised sweeping over the path matrix's pairs
   (:mod:`pcnav.core.prioritized`).
 
+Each is declared, with what it needs, in :mod:`pcnav.config.strategies`, and run here
+(:data:`RUNS`).
+
 Remedies for robots stuck after replay (see pcnav.studies.stuck): ``[replay] transition =
 'one-step'`` makes every path-matrix-based strategy learn from transitions one robot
 step long (s' one step from p_i along the action); ``[replay] actor_bound = b > 0``
@@ -23,20 +26,18 @@ matrix replay, ``bound_rule = 'shift'``) by lowering its cell's row.
 
 from __future__ import annotations
 
-import typing
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
-from pcnav.config import Config, ReplayConfig, ReplayStrategy, footprint_of
+from pcnav.config import STRATEGIES, Config, ReplayConfig, footprint_of
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
 from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import ReplayStats, replay, replay_tables, transition_step
-
-STRATEGIES: tuple[str, ...] = typing.get_args(ReplayStrategy)
-"""Every replay strategy, in the order of the config's documentation."""
 
 
 def inhibitor_clearance(cfg: Config, wall_thickness: float) -> float:
@@ -55,7 +56,7 @@ def new_path_matrix(cells: PlaceCells, world, cfg: Config) -> PathMatrix:
     Steps between updates are at most ``STEP_SLACK`` robot steps.
     """
     max_step = cfg.robot.step * STEP_SLACK
-    if cfg.replay.strategy == "johnson-redish":
+    if STRATEGIES[cfg.replay.strategy].matrix_rule == "johnson-redish":
         return PathMatrix(cells, world.segments(), max_step, rule="johnson-redish",
                           inhibitor=False)
     return PathMatrix(cells, world.segments(), max_step,
@@ -64,8 +65,55 @@ def new_path_matrix(cells: PlaceCells, world, cfg: Config) -> PathMatrix:
 
 
 def new_experience_buffer(cfg: ReplayConfig) -> ExperienceBuffer | None:
-    """A trial's empty transition buffer for 'experience', else None (nothing to keep)."""
-    return ExperienceBuffer(cfg.buffer_size) if cfg.strategy == "experience" else None
+    """A trial's empty transition buffer if its strategy needs one, else None."""
+    return ExperienceBuffer(cfg.buffer_size) if STRATEGIES[cfg.strategy].buffer else None
+
+
+class Phase(NamedTuple):
+    """One replay phase's inputs, as :func:`run_replay` takes them."""
+
+    path_matrix: PathMatrix
+    experience: ExperienceBuffer | None
+    cells: PlaceCells
+    actor_critic: ActorCritic
+    goal: np.ndarray
+    budget: int
+    seed: int
+    step: float
+    free: np.ndarray | None
+
+
+def _path_matrix_replay(cfg: ReplayConfig, phase: Phase) -> ReplayStats:
+    return replay(phase.path_matrix, phase.cells, phase.actor_critic, phase.goal, phase.budget,
+                  cfg, phase.seed, phase.step, free=phase.free if cfg.free_actions else None)
+
+
+def _max_connection(cfg: ReplayConfig, phase: Phase) -> ReplayStats:
+    strongest = phase.path_matrix.strongest_only()
+    return _path_matrix_replay(cfg, phase._replace(path_matrix=strongest))
+
+
+def _experience(cfg: ReplayConfig, phase: Phase) -> ReplayStats:
+    return experience_replay(phase.experience, phase.actor_critic, phase.budget, phase.seed,
+                             cfg.actor_bound)
+
+
+def _prioritized(cfg: ReplayConfig, phase: Phase) -> ReplayStats:
+    tables = replay_tables(phase.path_matrix, phase.cells, phase.goal, cfg.threshold,
+                           transition_step(cfg, phase.step))
+    return prioritized_sweeping(tables, phase.actor_critic, phase.budget,
+                                cfg.priority_threshold, cfg.actor_bound)
+
+
+RUNS: dict[str, Callable[[ReplayConfig, Phase], ReplayStats]] = {
+    "path-matrix": _path_matrix_replay,
+    "none": lambda cfg, phase: ReplayStats(),
+    "max-connection": _max_connection,
+    "johnson-redish": _path_matrix_replay,  # on its own path matrix (new_path_matrix)
+    "experience": _experience,
+    "prioritized": _prioritized,
+}
+"""How each declared strategy (pcnav.config.STRATEGIES) runs one phase."""
 
 
 def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: ExperienceBuffer | None,
@@ -74,23 +122,11 @@ def run_replay(cfg: ReplayConfig, path_matrix: PathMatrix, experience: Experienc
     """One replay phase of ``budget`` events with ``cfg.strategy``; updates V/Q in place.
 
     goal: (2,) metres; seed: the phase's explicit seed (>= 0); step: the robot's step
-    (m), for one-step transitions. 'experience' needs the trial's buffer.
+    (m), for one-step transitions. A strategy that needs a buffer needs the trial's.
     """
     if budget < 0:
         raise ValueError(f"replay budget must be >= 0, not {budget}")
-    strategy = cfg.strategy
-    if strategy == "none":
-        return ReplayStats()
-    if strategy == "experience":
-        if experience is None:
-            raise ValueError("replay strategy 'experience' needs an experience buffer")
-        return experience_replay(experience, actor_critic, budget, seed, cfg.actor_bound)
-    if strategy == "prioritized":
-        tables = replay_tables(path_matrix, cells, goal, cfg.threshold,
-                               transition_step(cfg, step))
-        return prioritized_sweeping(tables, actor_critic, budget, cfg.priority_threshold,
-                                    cfg.actor_bound)
-    if strategy == "max-connection":
-        path_matrix = path_matrix.strongest_only()
-    return replay(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step,
-                  free=free if cfg.free_actions else None)
+    if STRATEGIES[cfg.strategy].buffer and experience is None:
+        raise ValueError(f"replay strategy '{cfg.strategy}' needs an experience buffer")
+    return RUNS[cfg.strategy](cfg, Phase(path_matrix, experience, cells, actor_critic, goal,
+                                         budget, seed, step, free))

@@ -24,8 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pcnav.config import Config
-from pcnav.core.strategies import STRATEGIES
+from pcnav.config import STRATEGIES, Config
 from pcnav.errors import PcnavError
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.sweep import run_variants
