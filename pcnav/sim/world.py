@@ -98,8 +98,9 @@ def _number(value: Any, where: str, text: bool = False) -> float:
         x = float(value)
     except (ValueError, OverflowError):
         raise WorldError(f"{where} must be a number of metres, not {reprlib.repr(value)}") from None
-    if not math.isfinite(x):
-        raise WorldError(f"{where} must be finite, not {reprlib.repr(value)}")
+    if not (math.isfinite(x) and abs(x) <= 1e6):  # a size whose square overflows: no maze
+        raise WorldError(f"{where} must be finite and within +-1e6 m, not "
+                         f"{reprlib.repr(value)}")
     return x
 
 
