@@ -171,3 +171,42 @@ def test_a_dropped_table_is_refused_by_name_and_not_recreated(tmp_path, capsys):
     refused(capsys, ["animate", str(results), "--trial", "0", "--out",
                      str(tmp_path / "a.gif")], "no table snapshots")
     assert snapshot(tmp_path) == before
+
+
+@pytest.fixture
+def read_only(monkeypatch):
+    """Every temporary pcnav makes fails as in a read-only folder (root writes anywhere)."""
+
+    def refuse(suffix=None, prefix=None, dir=None, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", f"{dir}/{prefix}a1b2c3d4{suffix or ''}")
+
+    monkeypatch.setattr("tempfile.mkstemp", refuse)
+    monkeypatch.setattr("tempfile.mkdtemp", refuse)
+
+
+WRITERS = {
+    "world generate": ["world", "generate", "--walls", "0", "--seed", "1", "--out", "{d}/w.toml"],
+    "world plot": ["world", "plot", "M104", "--out", "{d}/w.png"],
+    "world suite": ["world", "suite", "--seed", "1", "--out", "{d}/suite"],
+    "animate": ["animate", "{r}", "--trial", "0", "--out", "{d}/a.gif", "--no-progress"],
+    "plot": ["plot", "trajectory", "{r}", "--trial", "0", "--out", "{d}/t.png"],
+    "compare": ["compare", "{r}", "{r}", "--budget", "0", "--out", "{d}/c.md"],
+    "export": ["export", "{r}", "--out", "{d}/export"],
+}
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    """A results folder of one tiny trial at RB = 0."""
+    return stored_tiny_run(tmp_path_factory.mktemp("stored"), "--trials", "1", "--budget", "0")
+
+
+@pytest.mark.parametrize("command", WRITERS)
+def test_a_read_only_out_is_named_never_the_temporary(tmp_path, capsys, stored, read_only,
+                                                      command):
+    d = tmp_path / "ro"
+    d.mkdir()
+    refused(capsys, [a.format(d=d, r=stored) for a in WRITERS[command]], str(d),
+            "Permission denied")
+    assert ".pcnav-tmp" not in capsys.readouterr().err
+    assert list(d.iterdir()) == []

@@ -29,6 +29,7 @@ from pcnav.bundled import world_file
 from pcnav.cli.options import described
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import PcnavError
+from pcnav.files import atomic_path, temporary_name
 from pcnav.geometry import Footprint
 from pcnav.sim.worldgen import MIN_DISTANCE
 
@@ -87,7 +88,7 @@ def _robot(args: argparse.Namespace) -> tuple[Footprint, float]:
 def generate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from pcnav.sim.world import check_name, save_world
+    from pcnav.sim.world import check_name, to_toml
     from pcnav.sim.worldgen import MAX_LAYOUTS, generate_world
 
     out = Path(args.out)
@@ -105,11 +106,12 @@ def generate(args: argparse.Namespace) -> int:
     if not 0 <= args.min_distance < float("inf"):
         raise PcnavError(f"--min-distance {args.min_distance:g}: must be a finite number "
                          ">= 0 (m)")
-    # Progress on a terminal, else one line as the first layout is drawn (the request
-    # passed generate_world's checks): every layout drawn is checked by the planner from
-    # every start, which can take minutes.
-    with tqdm(total=MAX_LAYOUTS, desc=f"{args.walls} walls, layouts tried", unit="layout",
-              file=sys.stderr, leave=False, dynamic_ncols=True, disable=None) as bar:
+    # The temporary first (an --out that cannot be written is refused before minutes of
+    # work); then progress on a terminal, else one line as the first layout is drawn (the
+    # request passed generate_world's checks): every layout is checked by the planner.
+    with atomic_path(out) as tmp, tqdm(total=MAX_LAYOUTS, desc=f"{args.walls} walls, layouts "
+                                       "tried", unit="layout", file=sys.stderr, leave=False,
+                                       dynamic_ncols=True, disable=None) as bar:
 
         def drawn(layout: int) -> None:
             if layout == 1 and bar.disable:
@@ -121,6 +123,14 @@ def generate(args: argparse.Namespace) -> int:
         world = generate_world(args.walls, args.seed, name=args.name, wall_length=lengths,
                                random_starts=args.random_starts, random_goal=args.random_goal,
                                min_distance=args.min_distance, progress=drawn)
+        tmp.write_text(to_toml(world, relative_to=out.resolve().parent,
+                               header=_header(_generate_options(args))), encoding="utf-8")
+    print(f"{out}: {world.name}, {len(world.walls)} walls")
+    return 0
+
+
+def _generate_options(args: argparse.Namespace) -> str:
+    """The options of ``world generate`` that remake the world, for its file's header."""
     options = [f"--walls {args.walls}"]
     if args.wall_length is not None:
         options.append(f"--wall-length {args.wall_length}")
@@ -133,9 +143,7 @@ def generate(args: argparse.Namespace) -> int:
     options.append(f"--seed {args.seed}")
     if args.name:
         options.append(f"--name {args.name}")
-    save_world(world, out, header=_header(" ".join(options)))
-    print(f"{out}: {world.name}, {len(world.walls)} walls")
-    return 0
+    return " ".join(options)
 
 
 def _header(options: str) -> str:
@@ -173,7 +181,10 @@ def write_suite(args: argparse.Namespace) -> int:
     if not out.resolve().parent.is_dir():
         raise PcnavError(f"--out {out}: no such folder {out.parent}")
     members = suite(args.seed)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.resolve().parent))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=temporary_name(out.name), dir=out.resolve().parent))
+    except OSError as err:
+        raise PcnavError(f"--out {out}: cannot write ({err.strerror})") from None
     try:
         rows = []
         for member in tqdm(members, desc=f"suite seed {args.seed}", unit="world"):
@@ -195,8 +206,10 @@ def write_suite(args: argparse.Namespace) -> int:
             "| world | walls | wall length (m) | starts and goal | command |\n"
             "|---|---|---|---|---|\n" + "\n".join(rows) + "\n", encoding="utf-8")
         tmp.rename(out)
-    except BaseException:
+    except BaseException as err:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(err, OSError):  # (it names the temporary folder, not --out)
+            raise PcnavError(f"--out {out}: cannot write ({err.strerror})") from None
         raise
     print(f"{out}: {len(members)} worlds")
     return 0

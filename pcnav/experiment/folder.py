@@ -85,11 +85,12 @@ def output_folder(out_dir: str | Path, flag: str = "--out") -> Iterator[Path]:
     try:
         path.mkdir(parents=True, exist_ok=True)
         if stamped:
-            with atomic_path(path / MARKER) as tmp:
-                tmp.write_text("pcnav writes into this folder; it wrote the files of the "
-                               "names it uses here, and only those\n", encoding="utf-8")
+            (path / MARKER).write_text("pcnav writes into this folder; it wrote the files of "
+                                       "the names it uses here, and only those\n",
+                                       encoding="utf-8")
     except OSError as err:
-        raise PcnavError(f"{flag} {out_dir}: cannot create ({err.strerror})") from None
+        _undo(path, made, stamped)
+        raise PcnavError(f"{flag} {out_dir}: cannot write ({err.strerror})") from None
     try:
         yield path
     except BaseException:
