@@ -79,6 +79,7 @@ BAD_WORLD = "name = 'bad'\narena = [-0.5, 0.5, -0.5, 0.5]\ngoal = [0.2, 0.3]\n" 
     (TINY_CONFIG, ["--set", "nonsense"], "--set 'nonsense': expected section.key=value"),
     (TINY_CONFIG, ["--set", "learning.nope=1"], "learning.nope: unknown key"),
     (TINY_CONFIG, ["--workers", "0"], "--workers 0: must be >= 1"),
+    (TINY_CONFIG, ["--workers", "100000"], "--workers 100000: must be <= 256"),
     (TINY_CONFIG, ["--budget", "0", "--budget", "0"], "protocol.budgets: repeated budget"),
     (TINY_CONFIG, ["--world", "nowhere.xml"], "nowhere.xml: no such file"),
 ])

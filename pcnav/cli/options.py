@@ -49,13 +49,20 @@ def parse_budget(text: str) -> int:
     return int(value)
 
 
+MAX_WORKERS = 256
+"""The most local worker processes (each holds its own PyBullet clients, ~230 MB)."""
+
+
 def parse_workers(text: str | None) -> int | None:
-    """A --workers value: None (the default, one per core) or a whole number >= 1."""
+    """A --workers value: None (the default, one per core) or a whole number in
+    1..MAX_WORKERS."""
     if text is None:
         return None
     workers = integer("--workers", text)
     if workers < 1:
         raise PcnavError(f"--workers {workers}: must be >= 1")
+    if workers > MAX_WORKERS:
+        raise PcnavError(f"--workers {workers}: must be <= {MAX_WORKERS}")
     return workers
 
 
