@@ -46,12 +46,13 @@ CASES = {
         "test_generalization.py::test_generalization_runs_each_rule_and_tabulates_per_clutter_"
         "class"],
     "9 accepted without a word (XML 1_0, fps, Gym max_actions, step after truncation, "
-    "cells outside the arena, --name)": [
+    "cells outside the arena, --name, a repeated --level)": [
         "test_inputs.py::test_an_xml_number_with_an_underscore_is_refused",
         "test_animate.py::test_bad_input_is_one_line_exit_2_and_writes_nothing",
         "test_envs.py::test_misuse_of_the_constructor_is_one_line_naming_the_argument",
         "test_envs.py::test_stepping_after_a_time_limit_of_gym_make_is_an_error",
-        "test_compare.py::test_bad_input_is_one_line_exit_2"],
+        "test_compare.py::test_bad_input_is_one_line_exit_2",
+        "test_inputs.py::test_a_repeated_noise_level_is_refused"],
     "10 bundled world names refused in --set, defaults, Gym": [
         "test_inputs.py::test_bundled_world_names_are_accepted_in_protocol_worlds",
         "test_envs.py::test_a_bundled_world_is_accepted_by_name"],
@@ -74,8 +75,6 @@ BLOCKED = {
     "9 a <pos> inside <feeder> counts as a start": "pcnav/sim/world.py _from_xml: read the "
     "starts from <startPositions> only (root.findall('startPositions/pos')) and refuse a "
     "<pos> elsewhere",
-    "9 noise-sweep --level 0.01 --level 0.01 duplicates its rows": "pcnav/cli/noise_sweep.py "
-    "(or studies/noise_sweep.py levels_of): refuse a repeated --level, naming it",
 }
 """Cases whose fix lies in files this change may not edit: the change each needs."""
 
