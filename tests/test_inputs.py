@@ -116,5 +116,7 @@ def test_a_world_number_no_maze_could_have_is_refused_naming_it(tmp_path, capsys
 def test_a_repeated_noise_level_is_refused(tmp_path, capsys):
     config = write_tiny_experiment(tmp_path)
     refused(capsys, ["noise-sweep", str(config), "--level", "0.01", "--level", "0.01",
-                     "--out", str(tmp_path / "out")], "robot.noise_levels: repeated level")
+                     "--set", "robot.motion=dynamic", "--set", "robot.shape=body", "--out",
+                     str(tmp_path / "out")],
+            "robot.noise_levels: repeated level")
     assert not (tmp_path / "out").exists()
