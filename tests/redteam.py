@@ -29,10 +29,11 @@ CASES = {
         "test_faults.py::test_temporaries_a_killed_figure_writer_left_are_removed"],
     "3 a config named episodes.toml writes over episodes.csv": [
         "test_output_folder.py::test_a_config_named_episodes_cannot_write_over_episodes_csv"],
-    "4 /dev/zero, a FIFO or a huge CSV as the place-cell layout": [
+    "4 /dev/zero, a FIFO or a huge or dense CSV as the place-cell layout": [
         "test_inputs.py::test_a_place_cell_file_that_cannot_be_a_layout_is_refused_naming_key_"
         "and_file",
-        "test_inputs.py::test_a_world_naming_a_fifo_as_its_cells_is_refused_naming_the_world"],
+        "test_inputs.py::test_a_world_naming_a_fifo_as_its_cells_is_refused_naming_the_world",
+        "test_inputs.py::test_a_uniform_grid_too_dense_for_a_path_matrix_is_refused"],
     "5 workers outlive SIGKILL, SIGHUP, SIGQUIT of their parent": [
         "test_workers.py::test_no_worker_outlives_its_parent"],
     "6 world generate silent off a terminal; --min-distance nan": [

@@ -12,7 +12,7 @@ from pcnav.bundled import worlds
 from pcnav.cli.main import main
 from pcnav.config import load_config
 from pcnav.errors import ConfigError
-from pcnav.experiment.sweep import validate
+from pcnav.experiment.sweep import MAX_CELL_PAIRS, validate
 from pcnav.files import MAX_INPUT_BYTES
 
 
@@ -28,7 +28,7 @@ def files(folder):
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
 
 
-@pytest.mark.parametrize("layout", ["/dev/zero", "fifo", "big.csv", "far.csv"])
+@pytest.mark.parametrize("layout", ["/dev/zero", "fifo", "big.csv", "far.csv", "dense.csv"])
 def test_a_place_cell_file_that_cannot_be_a_layout_is_refused_naming_key_and_file(
         tmp_path, capsys, layout):
     config = write_tiny_experiment(tmp_path)
@@ -38,14 +38,26 @@ def test_a_place_cell_file_that_cannot_be_a_layout_is_refused_naming_key_and_fil
         big.write("x,y,r\n")
         big.write("0.1,0.1,0.1\n" * (MAX_INPUT_BYTES // 12 + 1))
     (folder / "far.csv").write_text("x,y,r\n10,10,0.2\n-10,3,0.5\n")
+    (folder / "dense.csv").write_text("x,y,r\n" + "0.1,0.1,0.1\n" * 2100)  # 2.2e6 pairs
     before = files(tmp_path)
     expected = {"/dev/zero": "not a regular file", "fifo": "not a regular file",
                 "big.csv": f"more than the {MAX_INPUT_BYTES:,}",
-                "far.csv": "no place cell's field reaches into the arena"}[layout]
+                "far.csv": "no place cell's field reaches into the arena",
+                "dense.csv": f"2,100 place cells make 2,203,950 pairs of cells within reach "
+                             f"of each other, more than a path matrix holds ({MAX_CELL_PAIRS:,})"
+                }[layout]
     refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1",
                      "--set", f'place_cells.layout="{layout}"'], "place_cells.layout",
             layout, expected)
     assert files(tmp_path) == before
+
+
+def test_a_uniform_grid_too_dense_for_a_path_matrix_is_refused(tmp_path, capsys):
+    config = write_tiny_experiment(tmp_path)
+    refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1",
+                     "--set", "place_cells.columns=120", "--set", "place_cells.rows=120"],
+            "place_cells.columns x rows (120 x 120): 14,400 place cells make")
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_world_naming_a_fifo_as_its_cells_is_refused_naming_the_world(tmp_path, capsys):

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pcnav.bundled import world_file
 from pcnav.config import Config
@@ -107,7 +108,22 @@ def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
         arena = ", ".join(f"{v:g}" for v in world.arena)
         raise ConfigError(f"{key}: {layout}: no place cell's field reaches into the arena "
                           f"[{arena}] of {world.name}")
+    tree = cKDTree(cells.centres)  # the path matrix's candidate pairs, counted, not listed
+    reach = 2.0 * cells.radii.max() + cfg.robot.step
+    pairs = (int(tree.count_neighbors(tree, reach)) - len(cells)) // 2
+    if pairs > MAX_CELL_PAIRS:
+        where = f"{key}: {layout}" if layout != "uniform" else (
+            f"{source}: place_cells.columns x rows ({cfg.place_cells.columns} x "
+            f"{cfg.place_cells.rows})")
+        raise ConfigError(f"{where}: {len(cells):,} place cells make {pairs:,} pairs of cells "
+                          f"within reach of each other, more than a path matrix holds "
+                          f"({MAX_CELL_PAIRS:,})")
 
+
+MAX_CELL_PAIRS = 2_000_000
+"""The most pairs of place cells within reach of each other (two radii and a step) that
+a sweep's path matrix may hold: some 225 times the paper's 560-cell grid (8,862 pairs),
+and well inside memory."""
 
 MAX_TRIALS = 10_000_000
 """The most trials one sweep plans (its list of trials is held in memory)."""
