@@ -73,7 +73,8 @@ def results_folder(out: str | None, config: str | Path) -> Path:
 
 def add_study_options(parser: argparse.ArgumentParser) -> None:
     """--out, --set, --tables-only and --no-progress, as every study command has them."""
-    parser.add_argument("--out", help="results folder (default: results/<config stem>)")
+    parser.add_argument("--out", help="results folder (default: results/<config stem>): a new "
+                        "or empty folder, or one pcnav wrote before")
     parser.add_argument("--set", action="append", default=[], dest="overrides",
                         metavar="SECTION.KEY=VALUE", help="override any config value "
                         "(repeatable)")

@@ -24,8 +24,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         **described(__doc__))
     parser.add_argument("config", help="experiment config (TOML), or the name of a bundled one "
                         "(pcnav list), e.g. table1")
-    parser.add_argument("--out", help="results folder (default: results/<config stem>); "
-                        "rerunning into it skips the trials already stored")
+    parser.add_argument("--out", help="results folder (default: results/<config stem>): a new "
+                        "or empty folder, or one pcnav wrote before; rerunning into it skips "
+                        "the trials already stored")
     parser.add_argument("--trials", help="trials per world and budget (protocol.trials)")
     parser.add_argument("--workers", help="local worker processes (default: number of cores)")
     parser.add_argument("--world", action="append", metavar="PATH",
