@@ -34,7 +34,9 @@ bench: $(STAMP)
 	$(PY) benchmarks/sweep.py
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check pcnav tests benchmarks
+	$(VENV)/bin/ruff check pcnav tests benchmarks tools
+	$(PY) tools/line_limit.py
+	$(VENV)/bin/lint-imports
 
 clean:
 	rm -rf $(VENV) results

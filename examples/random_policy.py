@@ -3,9 +3,10 @@
 Runs from any folder: the world is the bundled M104."""
 import gymnasium as gym
 
-import pcnav  # noqa: F401  (registers pcnav/MazeNav-v0)
+import pcnav
 from pcnav.bundled import world_file
 
+gym.register_envs(pcnav)  # import pcnav registers pcnav/MazeNav-v0; this says so
 env = gym.make("pcnav/MazeNav-v0", world=world_file("M104"))  # the bundled worlds/M104.toml
 env.action_space.seed(0)
 obs, info = env.reset(seed=0, options={"start": 1})

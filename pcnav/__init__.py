@@ -1,8 +1,10 @@
 """pcnav: place-cell actor-critic with path-matrix replay, on a PyBullet robot.
 
 From Python: ``pcnav.open_results(folder)`` reads a results folder of ``pcnav run``
-(:mod:`pcnav.experiment.results`); ``import pcnav`` registers the Gymnasium environment
-``pcnav/MazeNav-v0`` (:mod:`pcnav.envs`). Neither import is paid for until used.
+(:mod:`pcnav.experiment.results`; imported on first use); ``import pcnav`` registers the
+Gymnasium environment ``pcnav/MazeNav-v0`` (:mod:`pcnav.envs`) when Gymnasium is
+installed, as Gymnasium documents: ``import pcnav`` (optionally ``gym.register_envs(pcnav)``)
+before ``gym.make``.
 
 Layers (imports point one way, checked by tests/test_layers.py): the foundations
 (``config``, ``errors``, ``geometry``, ``files``); ``pcnav.core`` (learning, no
@@ -12,11 +14,16 @@ never on each other; ``pcnav.report`` (tables and figures); ``pcnav.experiment``
 ``pcnav.studies`` and, on top, the command line ``pcnav.cli``.
 """
 
-from pcnav.envs import register_on_import
-
 __version__ = "0.1.0"
 
-register_on_import()
+try:
+    import gymnasium
+except ImportError:  # no gym extra: nothing to register with
+    pass
+else:
+    from pcnav.envs import register
+
+    register(gymnasium)
 
 
 def __getattr__(name: str):

@@ -236,11 +236,19 @@ def test_gym_make_works_after_import_pcnav_in_either_order(order):
     assert done.stdout.split() == ["4000", "MazeNavEnv"]
 
 
-def test_import_pcnav_does_not_import_gymnasium():
-    code = "import sys, pcnav\nprint('gymnasium' in sys.modules)"
+def test_import_pcnav_registers_as_gymnasium_documents_and_works_without_it():
+    """``import pcnav`` registers the environment (``gym.register_envs(pcnav)`` only says
+    so); without the gym extra it imports all the same, and leaves no import hook."""
+    code = ("import sys\nfinders = len(sys.meta_path)\nimport pcnav\n"
+            "added = len(sys.meta_path) - finders\nimport gymnasium as gym\n"
+            "gym.register_envs(pcnav)\nprint('pcnav/MazeNav-v0' in gym.registry, added)\n"
+            "import importlib; sys.modules['gymnasium'] = None; importlib.reload(pcnav)\n"
+            "print('without gymnasium')")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
-    assert done.stdout.strip() == "False", done.stderr
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    (registered, added), without = (line.split() for line in done.stdout.splitlines())
+    assert (registered, added, without) == ("True", "0", ["without", "gymnasium"])
 
 
 def test_the_registration_sets_a_time_limit(make):

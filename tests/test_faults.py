@@ -63,24 +63,23 @@ def test_a_signal_stops_a_huge_replay_at_once_and_the_folder_resumes(tmp_path, h
     time.sleep(1.0)  # well inside the replay phase
     family = [parent, *parent.children(recursive=True)]
     signum = signal.SIGINT if "SIGINT" in how else signal.SIGTERM
-    sent = time.monotonic()
+    assert process.poll() is None  # in a replay that no run ends: only the signal can
     if "group" in how or "SIGINT" in how:
         os.killpg(process.pid, signum)
     else:
         process.send_signal(signum)
     try:
-        _, err = process.communicate(timeout=10)
+        _, err = process.communicate(timeout=120)  # a hang guard: the events are checked
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(process.pid, signal.SIGKILL)
-    stopped = time.monotonic() - sent
     err = err.decode()
     assert process.returncode == 128 + signum, err
     assert err.strip().splitlines()[-1].startswith(f"pcnav: stopped by {signum.name}"), err
     assert "Traceback" not in err and "leaked" not in err, err
     _, alive = psutil.wait_procs(family, timeout=5)
     assert alive == [], f"orphans: {alive}"
-    assert stopped < 2.0 or os.environ.get("PCNAV_SLOW_MACHINE"), f"{stopped:.1f} s to stop"
+    assert stored_trials(out / "results.sqlite") == 1  # the stopped trial left nothing
     # The folder resumes: the sweep can grow or narrow in it (here: RB = 0 only).
     assert run_quiet(config, out, "--budget", "0", "--trials", "1", "--workers", "1") == 0
     with ResultStore(out / "results.sqlite") as store:

@@ -35,7 +35,7 @@ FORBIDDEN_EXTERNAL = {"core": {"pybullet", "pybullet_utils", "matplotlib", "gymn
                       "sim": {"matplotlib", "gymnasium"}}
 """Third-party packages a layer must not import: the learning core runs without PyBullet."""
 
-MAX_LINES = 400
+LINE_LIMIT = Path(__file__).resolve().parent.parent / "tools" / "line_limit.py"
 
 
 def modules(root: Path) -> dict[str, Path]:
@@ -213,7 +213,13 @@ def test_the_checker_catches_a_cycle_inside_a_layer(tmp_path):
     assert untyped_experiment_objects(root) == ["tables.f(store)"]
 
 
-@pytest.mark.parametrize("module", sorted(modules(PACKAGE)))
-def test_no_module_is_over_400_lines(module):
-    lines = modules(PACKAGE)[module].read_text(encoding="utf-8").count("\n")
-    assert lines <= MAX_LINES, f"{module}: {lines} lines"
+def test_no_module_is_over_400_lines(tmp_path):
+    """The lint (tools/line_limit.py) passes on the package, and names a long module."""
+    lint = [sys.executable, str(LINE_LIMIT)]
+    done = subprocess.run(lint, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout
+    (tmp_path / "long.py").write_text("x = 1\n" * 401)
+    (tmp_path / "short.py").write_text("x = 1\n" * 400)
+    done = subprocess.run([*lint, str(tmp_path)], capture_output=True, text=True)
+    assert (done.returncode, done.stdout) == (1, f"{tmp_path / 'long.py'}: 401 lines (at most "
+                                                 "400)\n")
