@@ -249,3 +249,21 @@ def test_a_scanning_robot_needs_its_scanner_generator():
         sim.reset(START)
         with pytest.raises(PcnavError, match="scan_rng"):
             sim.step(int(np.flatnonzero(sim.action_mask())[0]))
+
+
+def test_the_gate_refuses_a_scan_the_map_cannot_explain(scanning_sim):
+    """Ringed by something the map lacks (90 % of the beams return at 0.15-0.25 m), the
+    robot's match is refused: the pose stays the prediction, and is counted."""
+    sim = scanning_sim
+    sim.reset(START, 0.0, scan_rng=np.random.default_rng(1))
+    truth = sim.true_pose()
+    ranges = sim.scanner.scan(truth, np.random.default_rng(4))
+    rng = np.random.default_rng(5)
+    ringed = rng.random(len(ranges)) < 0.9
+    ranges[ringed] = rng.uniform(0.15, 0.25, ringed.sum())
+    prior = truth + np.array([0.01, 0.0, 0.0])
+    rejected = sim.matcher.rejected
+    match = sim.matcher.estimate(ranges, prior)
+    assert not match.accepted and match.inlier_share < 0.5
+    np.testing.assert_array_equal(match.pose, prior)
+    assert sim.matcher.rejected == rejected + 1

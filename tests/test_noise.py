@@ -224,15 +224,26 @@ def test_the_noise_sweep_runs_one_sweep_per_level_and_tabulates_them(tmp_path):
     # Noiseless odometry drifts by millimetres; 10 % noise by more.
     assert float(rows[0]["error_median"]) < 0.01
     assert float(rows[1]["error_median"]) > float(rows[0]["error_median"])
-    assert "| tiny | 1e3 | 10 % |" in (out / "odometry_noise.md").read_text()
+    assert "| tiny | 1e3 | odometry | 10 % |" in (out / "odometry_noise.md").read_text()
     fig, axes = plot_noise_sweep(noise_rows(out, [0.0, 0.1]))
     (ratio_line,), (error_line,) = axes[0].get_lines(), axes[1].get_lines()
     assert ratio_line.get_xdata().tolist() == error_line.get_xdata().tolist() == [0.0, 10.0]
     assert ratio_line.get_ydata().tolist() == [float(r["ratio_median"]) for r in rows]
     assert error_line.get_ydata().tolist() == [float(r["error_median"]) for r in rows]
-    assert ratio_line.get_label() == "tiny, RB=1e3"
+    assert ratio_line.get_label() == "odometry: tiny, RB=1e3"
     assert (out / "odometry_noise.png").read_bytes()[:4] == b"\x89PNG"
     assert main(argv + ["--tables-only"]) == 0  # from the stored results alone
+    # With the localizers: the odometry level's folders are reused, the others added, and
+    # scan matching holds the pose at 10 % noise, the perfect fix at 0.
+    assert main(argv + ["--localization", "odometry", "--localization", "scan_match",
+                        "--localization", "true_pose"]) == 0
+    rows = list(csv.DictReader((out / "odometry_noise.csv").open()))
+    assert [(r["localization"], r["level"]) for r in rows] == [
+        (loc, level) for loc in ("odometry", "scan_match", "true_pose") for level in ("0.0", "0.1")]
+    by = {(r["localization"], r["level"]): float(r["error_median"]) for r in rows}
+    assert by["scan_match", "0.1"] < 0.01 < by["odometry", "0.1"]
+    assert by["true_pose", "0.1"] == 0.0
+    assert (out / "noise_10_scan_match" / "results.sqlite").is_file()
 
 
 def test_a_noise_sweep_needs_levels_and_dynamic_motion(tmp_path, capsys):

@@ -115,7 +115,8 @@ def test_johnson_redish_has_no_obstacle_inhibitor_and_replays_through_walls():
     path = np.linspace([0.0, 0.0], [0.1, 0.0], 6)
     goal = np.array([0.19, 0.0])  # in cell 1's field only
     learned = {}
-    world = SimpleNamespace(segments=lambda: wall, walls=wall, wall_thickness=0.01)
+    world = SimpleNamespace(map_segments=lambda: wall, map_walls=lambda: wall,
+                            wall_thickness=0.01)
     for strategy in ("path-matrix", "johnson-redish"):
         cfg = Config().replace("replay", strategy=strategy).replace("robot", step=0.08 / 1.5)
         matrix = new_path_matrix(cells, world, cfg)
@@ -317,8 +318,8 @@ def test_footprint_inhibitor_keeps_replay_a_body_width_from_interior_walls_only(
     cells = PlaceCells([[0.0, 0.0], [0.2, 0.0]], [0.12, 0.12], 0.001)
     tip = np.array([[0.1, 0.06, 0.1, 0.3]])
     boundary = np.array([[-0.5, -0.05, 0.5, -0.05]])
-    world = SimpleNamespace(segments=lambda: np.vstack([boundary, tip]), walls=tip,
-                            wall_thickness=0.01)
+    world = SimpleNamespace(map_segments=lambda: np.vstack([boundary, tip]),
+                            map_walls=lambda: tip, wall_thickness=0.01)
     kept = {}
     for shape in ("point", "body"):
         for inhibitor in ("centre-line", "footprint"):

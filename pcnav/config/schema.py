@@ -188,7 +188,7 @@ class RobotConfig:
 @dataclass(frozen=True)
 class ScannerConfig:
     """The robot's 2D range scanner (a small lidar), mounted where the URDF's sensor frame
-    says; read by robot.localization = 'scan_match' (docs/model.md section 9)."""
+    says; read by robot.localization = 'scan_match' (docs/model.md section 8.6)."""
 
     beams: int = param(180, "beams per scan, spread evenly over field_of_view", min=8)
     field_of_view: float = param(360.0, "angle the beams span, centred ahead (degrees)",
@@ -203,7 +203,7 @@ class ScannerConfig:
 class ScanMatchConfig:
     """The scan matcher: Gauss-Newton point-to-segment matching of a scan against the map
     (the world file's walls), started from the odometric prediction (docs/model.md
-    section 9)."""
+    section 8.6)."""
 
     iterations: int = param(12, "Gauss-Newton iterations per match at most", min=1)
     inlier_distance: float = param(

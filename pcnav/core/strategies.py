@@ -51,17 +51,18 @@ def inhibitor_clearance(cfg: Config, wall_thickness: float) -> float:
 def new_path_matrix(cells: PlaceCells, world, cfg: Config) -> PathMatrix:
     """A trial's empty path matrix, with the learning rule and inhibitor the config asks.
 
-    world: anything with ``segments()`` (every wall, boundary included), ``walls``
-    (the interior ones) and ``wall_thickness`` (m), as :class:`pcnav.sim.world.World`.
+    world: anything with ``map_segments()`` (every wall of the robot's map, boundary
+    included), ``map_walls()`` (its interior ones) and ``wall_thickness`` (m), as
+    :class:`pcnav.sim.world.World`: the inhibitor knows the map, not unmapped walls.
     Steps between updates are at most ``STEP_SLACK`` robot steps.
     """
     max_step = cfg.robot.step * STEP_SLACK
     if STRATEGIES[cfg.replay.strategy].matrix_rule == "johnson-redish":
-        return PathMatrix(cells, world.segments(), max_step, rule="johnson-redish",
+        return PathMatrix(cells, world.map_segments(), max_step, rule="johnson-redish",
                           inhibitor=False)
-    return PathMatrix(cells, world.segments(), max_step,
+    return PathMatrix(cells, world.map_segments(), max_step,
                       clearance=inhibitor_clearance(cfg, world.wall_thickness),
-                      obstacles=np.asarray(world.walls, dtype=float).reshape(-1, 4))
+                      obstacles=world.map_walls())
 
 
 def new_experience_buffer(cfg: ReplayConfig) -> ExperienceBuffer | None:

@@ -40,6 +40,9 @@ def world_fingerprint(world: Any) -> str:
         "wall_thickness": float(world.wall_thickness),
         "place_cells": Path(world.place_cells).name if world.place_cells else None,
     }
+    mapped = getattr(world, "mapped", None)
+    if mapped is not None and not np.all(mapped):  # (absent before unmapped walls existed)
+        layout["unmapped"] = np.flatnonzero(~np.asarray(mapped)).tolist()
     return hashlib.sha256(json.dumps(layout, sort_keys=True).encode()).hexdigest()[:16]
 
 

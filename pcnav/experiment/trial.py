@@ -45,6 +45,13 @@ def noise_rng(seed_seq: np.random.SeedSequence) -> np.random.Generator:
         seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, 0)))
 
 
+def scan_rng(seed_seq: np.random.SeedSequence) -> np.random.Generator:
+    """The generator of a trial's range-scanner noise: the trial sequence's second child,
+    so neither the learner's stream nor the wheels' noise sees whether the robot scans."""
+    return np.random.default_rng(np.random.SeedSequence(
+        seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, 1)))
+
+
 def extra_step_ratio(actions: int, optimal_actions: int) -> float:
     """A / M - 1: 0 for an optimal episode."""
     return actions / optimal_actions - 1.0
@@ -99,7 +106,9 @@ class Session:
 
     def simulator(self, path: str) -> Simulator:
         if path not in self._simulators:
-            self._simulators[path] = Simulator(self.world(path), self.cfg.robot)
+            self._simulators[path] = Simulator(self.world(path), self.cfg.robot,
+                                               scanner=self.cfg.scanner,
+                                               scan_match=self.cfg.scan_match)
         return self._simulators[path]
 
     def close(self) -> None:
@@ -160,6 +169,7 @@ class TrialRun:
         self.seed_seq = trial_seed(self.cfg.protocol.seed, self.world.name, budget, trial)
         self.rng = np.random.default_rng(self.seed_seq)
         self.sim_rng = noise_rng(self.seed_seq)
+        self.scan_rng = scan_rng(self.seed_seq)
         self.learner = ActorCritic(len(self.cells.centres), self.cfg.learning)
         self.path_matrix = new_path_matrix(self.cells, self.world, self.cfg)
         self.experience = new_experience_buffer(self.cfg.replay)
@@ -170,7 +180,7 @@ class TrialRun:
         """Online episode k (0-based) from start k + 1; returns :func:`run_episode`'s fields."""
         return run_episode(self.sim, self.cells, self.learner, self.path_matrix, self.world,
                            self.world.starts[k], self.cfg.protocol.max_actions, self.rng,
-                           self.experience, sim_rng=self.sim_rng,
+                           self.experience, sim_rng=self.sim_rng, scan_rng=self.scan_rng,
                            familiarity=Familiarity(len(self.cells)) if self.familiar else None)
 
     def replay(self) -> ReplayStats:
@@ -187,22 +197,25 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
                 world: World, start_xy: np.ndarray, max_actions: int,
                 rng: np.random.Generator, experience: ExperienceBuffer | None = None, *,
                 sim_rng: np.random.Generator | None = None,
+                scan_rng: np.random.Generator | None = None,
                 familiarity: Familiarity | None = None, compiled: bool = True) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
 
     Every transition is also appended to ``experience`` when given (experience replay).
     familiarity: the episode's fresh :class:`Familiarity`, when the policy uses it.
-    sim_rng: the simulator's noise generator (see ``Simulator.reset``; None: keep its own).
+    sim_rng, scan_rng: the simulator's noise generators of the wheels and of the range
+    scanner (see ``Simulator.reset``; None: keep its own).
     compiled: the learner's step in numba (:class:`CompiledStep`, when numpy's arithmetic
     is reachable from it) rather than numpy (:class:`ReferenceStep`); the same episode.
 
-    The learner sees the pose the robot reports (odometry in dynamic mode); the goal
-    is reached when the TRUE position is within the goal radius.
+    The learner sees the pose the robot reports (odometry in dynamic mode, corrected by
+    its localizer if any); the goal is reached when the TRUE position is within the
+    goal radius.
     """
     use_compiled = compiled and numpy_arithmetic.available()
     learner_step = (CompiledStep if use_compiled else ReferenceStep)(cells, learner, path_matrix,
                                                                      familiarity)
-    sim.reset(start_xy, heading=0.0, rng=sim_rng)
+    sim.reset(start_xy, heading=0.0, rng=sim_rng, scan_rng=scan_rng)
     pose = sim.pose()
     true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
     learner_step.start(pose[:2])

@@ -1,5 +1,6 @@
 """Localization: the robot's 2D range scanner, and the scan matcher that corrects its
-odometry once per action ([robot] localization = 'scan_match'; docs/model.md section 9).
+odometry once per action ([robot] localization = 'scan_match'; docs/model.md
+section 8.6).
 
 The scanner is physical: :class:`RangeScanner` casts its beams in one ``rayTestBatch``
 from the scanner's TRUE pose (the URDF's ``scanner`` sensor frame on the body) and

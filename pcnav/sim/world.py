@@ -26,12 +26,16 @@ class World:
     """One maze. Coordinates in metres.
 
     arena: xmin, xmax, ymin, ymax of the closed rectangle.
-    walls: (K, 4) interior wall segments x1, y1, x2, y2 (the boundary is implied).
+    walls: (K, 4) interior wall segments x1, y1, x2, y2 (the boundary is implied):
+        every wall in the scene, mapped or not.
     starts: (S, 2) start positions, in the order episodes use them.
     goal: (2,) goal position; reached within ``goal_radius``.
     wall_thickness: thickness of every wall's box in the simulator.
     place_cells: optional place-cell layout (CSV path) that goes with the world.
     source: the file it was loaded from, if any.
+    mapped: (K,) bool, whether each interior wall is in the robot's map (None: all are);
+        an unmapped wall (the world file's ``unmapped``) is in the scene, where the
+        robot meets it, but neither the scan matcher nor the path matrix knows it.
     """
 
     name: str
@@ -43,6 +47,7 @@ class World:
     wall_thickness: float
     place_cells: str | None = None
     source: str | None = None
+    mapped: np.ndarray | None = None
 
     def boundary(self) -> np.ndarray:
         """(4, 4) the arena's four outer walls as segments."""
@@ -52,6 +57,20 @@ class World:
     def segments(self) -> np.ndarray:
         """(4 + K, 4) every wall, boundary first."""
         return np.vstack([self.boundary(), np.asarray(self.walls, dtype=float).reshape(-1, 4)])
+
+    def map_walls(self) -> np.ndarray:
+        """(K', 4) the interior walls of the robot's map: those of the world file's
+        ``walls``, without its ``unmapped`` ones."""
+        walls = np.asarray(self.walls, dtype=float).reshape(-1, 4)
+        return walls if self.mapped is None else walls[self.mapped]
+
+    def map_segments(self) -> np.ndarray:
+        """(4 + K', 4) every wall of the robot's map, boundary first."""
+        return np.vstack([self.boundary(), self.map_walls()])
+
+    def map_edges(self) -> np.ndarray:
+        """The edges of the map's wall boxes, as :meth:`edges` but without unmapped walls."""
+        return wall_edges(self.map_segments(), self.wall_thickness)
 
     def edges(self) -> np.ndarray:
         """(16 + 4K, 4) the edges of every wall's box, as the simulator and the mask see them."""
@@ -67,7 +86,7 @@ BODY = RobotConfig(shape="body")
 """pcnav's own robot: the footprint worlds are validated for unless told otherwise."""
 
 _TOML_KEYS = ("name", "arena", "goal", "goal_radius", "wall_thickness", "place_cells",
-              "starts", "walls")
+              "starts", "walls", "unmapped")
 
 
 MAX_WALLS = 250
@@ -139,7 +158,8 @@ def _from_toml(path: Path, cfg: WorldConfig) -> World:
     for key in ("arena", "goal", "starts", "walls"):
         if key not in data:
             raise WorldError(f"missing '{key}'")
-    _check_wall_count(data["walls"])
+    _check_wall_count(data["walls"] + data.get("unmapped", []) if isinstance(
+        data["walls"], list) and isinstance(data.get("unmapped", []), list) else data["walls"])
     arena = _row(data["arena"], 4, "arena")
     goal = _row(data["goal"], 2, "goal")
     name = data.get("name", path.stem)
@@ -152,8 +172,14 @@ def _from_toml(path: Path, cfg: WorldConfig) -> World:
         cells = str((path.parent / cells).resolve())
         if not Path(cells).is_file():
             raise WorldError(f"place_cells: no such file {cells}")
+    walls = _rows(data["walls"], 4, "walls")
+    unmapped = _rows(data.get("unmapped", []), 4, "unmapped")
+    mapped = None
+    if len(unmapped):
+        mapped = np.arange(len(walls) + len(unmapped)) < len(walls)
+        walls = np.vstack([walls, unmapped])
     return World(
-        name=name, arena=tuple(arena), walls=_rows(data["walls"], 4, "walls"),
+        name=name, arena=tuple(arena), walls=walls, mapped=mapped,
         starts=_rows(data["starts"], 2, "starts"), goal=goal,
         goal_radius=_number(data.get("goal_radius", cfg.goal_radius), "goal_radius"),
         wall_thickness=_number(data.get("wall_thickness", cfg.wall_thickness),
@@ -306,8 +332,13 @@ def to_toml(world: World, *, relative_to: Path | None = None, header: str = "") 
     lines += [f"  [{_fmt(x)}, {_fmt(y)}]," for x, y in world.starts]
     lines.append("]")
     lines.append("walls = [  # x1, y1, x2, y2 (m); the arena's four sides are implied")
-    lines += ["  [" + ", ".join(map(_fmt, w)) + "]," for w in np.reshape(world.walls, (-1, 4))]
+    lines += ["  [" + ", ".join(map(_fmt, w)) + "]," for w in world.map_walls()]
     lines.append("]")
+    if world.mapped is not None and not world.mapped.all():
+        lines.append("unmapped = [  # walls in the scene that the robot's map lacks")
+        lines += ["  [" + ", ".join(map(_fmt, w)) + "]," for w in
+                  np.reshape(world.walls, (-1, 4))[~world.mapped]]
+        lines.append("]")
     return "\n".join(lines) + "\n"
 
 
