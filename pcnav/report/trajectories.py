@@ -99,7 +99,7 @@ def plot_episode_grid(world, rows: Sequence[Sequence[Episode]], optimal: Sequenc
                       markersize=8, label="its end")]
     if odometry:
         handles.insert(1, Line2D([], [], color="tab:red", linestyle=":",
-                                 label="odometry (what the learner saw)"))
+                                 label="believed position (odometry, as localized)"))
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8,
                frameon=False)
     if title:
