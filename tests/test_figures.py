@@ -63,7 +63,7 @@ def test_fig7_draws_one_panel_per_episode_and_budget_coloured_by_time():
     colour_bars = [ax for ax in fig.axes if ax.get_ylabel().startswith("time")]
     assert len(colour_bars) == 1  # one shared colour bar
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert "odometry (what the learner saw)" not in legend  # kinematic: nothing to show
+    assert "believed position (odometry, as localized)" not in legend  # kinematic: nothing to show
 
 
 def test_a_trajectory_panel_shows_the_odometry_when_it_differs():
@@ -71,7 +71,7 @@ def test_a_trajectory_panel_shows_the_odometry_when_it_differs():
     (ax,) = [ax for ax in fig.axes if ax.get_title().startswith("episode")]
     dotted = [line for line in ax.get_lines() if line.get_linestyle() == ":"]
     np.testing.assert_allclose(dotted[0].get_xydata(), _episode(2).true_xy + 0.05)
-    assert "odometry (what the learner saw)" in [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "believed position (odometry, as localized)" in [t.get_text() for t in fig.legends[0].get_texts()]
 
 
 def test_fig6_labels_the_linear_part_of_its_axis():
