@@ -13,7 +13,7 @@ from sweep_helpers import TINY_CONFIG, stored_tiny_run, write_tiny_experiment
 
 from pcnav.cli.main import main
 from pcnav.errors import PcnavError
-from pcnav.experiment.folder import MARKER
+from pcnav.experiment.folder import MARKER, check_out_dir
 from pcnav.experiment.records import EPISODE_COLUMNS
 from pcnav.files import atomic_path, remove_stale_temporaries
 
@@ -210,3 +210,17 @@ def test_a_read_only_out_is_named_never_the_temporary(tmp_path, capsys, stored, 
             "Permission denied")
     assert ".pcnav-tmp" not in capsys.readouterr().err
     assert list(d.iterdir()) == []
+
+
+def test_a_run_in_a_subfolder_makes_a_study_folder_not_a_run_folder(tmp_path, capsys):
+    """A user's folder that holds a run among its own files is no run folder to write
+    config.toml into; as a study's folder (its variants one level down) it stays usable."""
+    config = write_tiny_experiment(tmp_path)
+    study = tmp_path / "study"
+    assert run_tiny(config, study / "paper") == 0
+    assert not (study / MARKER).exists()  # (made on the way, not written into)
+    (study / "config.toml").write_text("the user's\n")
+    before = snapshot(tmp_path)
+    refused(capsys, ["run", str(config), "--out", str(study)], "did not make", "config.toml")
+    assert snapshot(tmp_path) == before
+    check_out_dir(study, study=True)  # budget-curve, generalization and compare-rl's OUT

@@ -108,7 +108,7 @@ def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list,
     if args.tables_only:
         from pcnav.experiment.folder import check_out_dir
 
-        check_out_dir(out)  # its tables are written only into a folder of pcnav's
+        check_out_dir(out, study=True)  # its tables go only into a folder of pcnav's
         paths = write(out, variants_of(cfg))
     else:
         paths = run(cfg, out, source=args.config, workers=workers,

@@ -4,8 +4,8 @@ of what a killed sweep left half-written.
 
 The contract: pcnav writes only into a folder it created, an empty one, or one that
 is already its own (it holds :data:`MARKER`, or a ``results.sqlite`` of an earlier
-pcnav, itself or one level down as a study's variants are); it never overwrites or
-deletes a file it did not write.
+pcnav: a run's in the folder itself, a study's in its variants' folders one level
+down); it never overwrites or deletes a file it did not write.
 """
 
 from __future__ import annotations
@@ -34,11 +34,13 @@ MARKER = ".pcnav-folder"
 _OWN_FILES = (MARKER, LOCK, OWNER)
 
 
-def is_pcnav_folder(folder: Path) -> bool:
-    """Whether ``folder`` is pcnav's: it holds MARKER, or a results.sqlite (itself or in
-    a subfolder, a study's variant) that an earlier pcnav wrote."""
-    return ((folder / MARKER).is_file() or (folder / "results.sqlite").is_file()
-            or any((sub / "results.sqlite").is_file() for sub in folder.iterdir() if sub.is_dir()))
+def is_pcnav_folder(folder: Path, study: bool = False) -> bool:
+    """Whether ``folder`` is pcnav's: it holds MARKER, or a results.sqlite that an earlier
+    pcnav wrote (in a ``study`` folder: in one of its subfolders, a variant's)."""
+    if (folder / MARKER).is_file() or (folder / "results.sqlite").is_file():
+        return True
+    return study and any((sub / "results.sqlite").is_file()
+                         for sub in folder.iterdir() if sub.is_dir())
 
 
 def _foreign(folder: Path) -> list[str]:
@@ -46,11 +48,12 @@ def _foreign(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if not p.name.startswith(".pcnav"))
 
 
-def check_out_dir(out_dir: Path, flag: str = "--out") -> None:
+def check_out_dir(out_dir: Path, flag: str = "--out", study: bool = False) -> None:
     """Refuse, before anything is written, an --out that cannot become a results folder
     pcnav writes into: it or a folder above it is a file, the nearest existing folder
     (or a stored results.sqlite) cannot be written, or it is a folder holding files
-    that pcnav did not write (see the module docstring)."""
+    that pcnav did not write (see the module docstring; ``study``: a study's folder,
+    whose variants are its subfolders)."""
     path = Path(os.path.abspath(out_dir))
     for existing in (path, *path.parents):
         if existing.exists():
@@ -61,7 +64,7 @@ def check_out_dir(out_dir: Path, flag: str = "--out") -> None:
         raise PcnavError(f"{flag} {out_dir}: {existing} is not writable")
     if existing == path:
         try:
-            foreign = [] if is_pcnav_folder(path) else _foreign(path)
+            foreign = [] if is_pcnav_folder(path, study) else _foreign(path)
         except OSError as err:
             raise PcnavError(f"{flag} {out_dir}: cannot read ({err.strerror})") from None
         if foreign:
@@ -74,12 +77,13 @@ def check_out_dir(out_dir: Path, flag: str = "--out") -> None:
 
 
 @contextmanager
-def output_folder(out_dir: str | Path, flag: str = "--out") -> Iterator[Path]:
+def output_folder(out_dir: str | Path, flag: str = "--out", study: bool = False
+                  ) -> Iterator[Path]:
     """``out_dir`` made pcnav's for the block: checked (:func:`check_out_dir`), created
     with any missing parents and stamped with MARKER. If the block fails, what this made
     and nothing else was written beside is removed again: a refusal leaves no trace."""
     path = Path(out_dir)
-    check_out_dir(path, flag)
+    check_out_dir(path, flag, study)
     made = [p for p in (path, *path.parents) if not p.exists()]
     stamped = not (path / MARKER).exists()
     try:

@@ -301,7 +301,7 @@ def run_variants(variants: dict[str, Config], out_dir: str | Path, *, source: st
     """Run (or resume) one ordinary sweep per variant of a config, each into
     ``out_dir/<name>/`` with the identity checks of ``pcnav run`` (the budget curve's
     strategies, the noise sweep's levels)."""
-    with output_folder(out_dir):
+    with output_folder(out_dir, study=True):
         for name, cfg in variants.items():
             print(f"--- {name}", flush=True)
             run_sweep(cfg, Path(out_dir) / name, source=source, workers=workers,

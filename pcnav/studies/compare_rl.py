@@ -162,7 +162,7 @@ def run_compare_rl(cfg: Config, rl: RLConfig, out_dir: str | Path, *, source: st
     session = validate(cfg, source)
     cfg = session.cfg  # the worlds by their files
     ident = identity(cfg, rl)
-    with output_folder(out_dir):  # pcnav's folder, or refused before any work
+    with output_folder(out_dir, study=True):  # pcnav's folder, or refused before any work
         if (out_dir / "units").is_dir():
             stored_units(out_dir, ident)  # a folder of another config stops before any work
         run_sweep(cfg, out_dir / "pcnav", source=source, workers=workers, figures=False,
