@@ -22,7 +22,9 @@ CASES = {
         "test_output_folder.py::test_a_users_folder_is_refused_and_left_as_it_was",
         "test_output_folder.py::test_every_writer_into_a_folder_keeps_the_contract",
         "test_output_folder.py::test_an_empty_folder_and_an_earlier_pcnavs_folder_stay_usable",
-        "test_output_folder.py::test_a_refused_run_into_a_new_folder_leaves_no_folder"],
+        "test_output_folder.py::test_a_refused_run_into_a_new_folder_leaves_no_folder",
+        "test_output_folder.py::test_a_run_in_a_subfolder_makes_a_study_folder_not_a_run_"
+        "folder"],
     "2 the sweep of temporaries deletes a user's dot-files": [
         "test_output_folder.py::test_the_sweep_of_temporaries_takes_only_its_own_of_ended_"
         "processes",
