@@ -376,3 +376,25 @@ def test_a_bundled_world_is_accepted_by_name(make, tmp_path, monkeypatch):
     assert env.unwrapped.world.name == "M104"
     env.reset(seed=0, options={"world": "M204"})
     assert env.unwrapped.world.name == "M204"
+
+
+def test_a_scan_matching_robot_steps_in_the_env_and_is_seeded(make):
+    """localization = 'scan_match' in the env: the scanner's generator comes from the
+    env's seed, so the same seed gives the same episode, and the pose stays on the robot."""
+    robot = RobotConfig(motion="dynamic", shape="body", localization="scan_match",
+                        wheel_slip=0.02, encoder_noise=0.02)
+    runs = []
+    for _ in range(2):
+        env = make(robot=robot, max_actions=5)
+        obs, info = env.reset(seed=3)
+        steps = [obs]
+        for _ in range(5):
+            obs, _, terminated, truncated, info = env.step(
+                int(np.flatnonzero(info["action_mask"])[0]))
+            steps.append(obs)
+            if terminated or truncated:
+                break
+        sim = env.unwrapped._sim
+        assert np.hypot(*(sim.pose()[:2] - sim.true_pose()[:2])) < 0.01
+        runs.append(np.array(steps))
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -99,7 +99,8 @@ class MazeNavEnv(gym.Env):
         self.world = self._load(world)
         self.cells = self._place_cells(self.world)
         self._with_cells = bool(place_cells)
-        self._sim: Simulator | None = Simulator(self.world, cfg.robot)
+        self._sim: Simulator | None = Simulator(self.world, cfg.robot, scanner=cfg.scanner,
+                                                  scan_match=cfg.scan_match)
         self._simulators: dict[int, Simulator] = {id(self.world): self._sim}
         self._view = None
         self._closed = False
@@ -149,7 +150,9 @@ class MazeNavEnv(gym.Env):
             # memory (~16 kB per swap), and a world switch should not rebuild anything.
             self.world = self._worlds[key]
             if id(self.world) not in self._simulators:
-                self._simulators[id(self.world)] = Simulator(self.world, self.cfg.robot)
+                self._simulators[id(self.world)] = Simulator(
+                    self.world, self.cfg.robot, scanner=self.cfg.scanner,
+                    scan_match=self.cfg.scan_match)
             self._sim = self._simulators[id(self.world)]
             self._view = None
 
@@ -176,11 +179,15 @@ class MazeNavEnv(gym.Env):
                 or not 1 <= start <= n_starts:
             raise EnvError(f"options['start'] {start!r}: must be an integer in 1..{n_starts}")
         self._start = int(start)
-        # Odometry noise draws from a generator seeded from np_random; drawn only when the
-        # robot is noisy, so a noiseless environment's stream is as it always was.
+        # Odometry and scanner noise draw from generators seeded from np_random; drawn
+        # only when the robot is noisy or scans, so a plain environment's stream is as it
+        # always was.
         noise_rng = (np.random.default_rng(int(self.np_random.integers(2**63)))
                      if self._sim.noisy else None)
-        self._sim.reset(self.world.starts[self._start - 1], heading=0.0, rng=noise_rng)
+        scan_rng = (np.random.default_rng(int(self.np_random.integers(2**63)))
+                    if self._sim.scanner is not None else None)
+        self._sim.reset(self.world.starts[self._start - 1], heading=0.0, rng=noise_rng,
+                        scan_rng=scan_rng)
         self._actions = 0
         self._ended = False
         self._trail = [self._sim.true_pose()[:2]]
