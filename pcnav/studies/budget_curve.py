@@ -15,7 +15,8 @@ stored in those folders:
 - ``budget_curve.png``: one panel per world, median against budget (log axis; budget
   0 drawn at the left edge), one line per strategy with its interquartile band.
 
-The command line is ``pcnav budget-curve`` (pcnav.cli.budget_curve).
+The study keeps the study contract (:data:`BUDGET_CURVE`, pcnav.studies.contract); the
+command line is ``pcnav budget-curve`` (pcnav.cli.budget_curve).
 """
 
 from __future__ import annotations
@@ -25,10 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from pcnav.config import STRATEGIES, Config
-from pcnav.errors import PcnavError
 from pcnav.experiment.store import ResultStore
-from pcnav.experiment.sweep import run_variants
-from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
+from pcnav.report.tables import format_budget, group_rows, quartiles
+from pcnav.studies.contract import VariantStudy, run_study, write_study
 
 NEAR_OPTIMAL = 0.5
 """The reading's threshold: median extra step ratio at or below this is near-optimal."""
@@ -44,13 +44,8 @@ def strategies_of(cfg: Config) -> list[str]:
     return list(cfg.replay.strategies) or list(STRATEGIES)
 
 
-def run_budget_curve(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
-                     workers: int | None = None, progress: bool = True) -> list[Path]:
-    """Run (or resume) every strategy's sweep, then write the table and the figure."""
-    variants = {strategy: cfg.replace("replay", strategy=strategy, strategies=[])
-                for strategy in strategies_of(cfg)}
-    run_variants(variants, out_dir, source=source, workers=workers, progress=progress)
-    return write_budget_curve(out_dir, list(variants))
+def strategy_config(cfg: Config, strategy: str) -> Config:
+    return cfg.replace("replay", strategy=strategy, strategies=[])
 
 
 def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
@@ -139,24 +134,17 @@ def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     return fig, ax
 
 
+BUDGET_CURVE = VariantStudy("budget_curve", "strategies", COLUMNS, strategies_of,
+                            strategy_config, curve_rows, curve_markdown, plot_budget_curve)
+"""The budget curve, as the study contract has it."""
+
+
+def run_budget_curve(cfg: Config, out_dir: str | Path, **options) -> list[Path]:
+    """Run (or resume) every strategy's sweep, then write the table and the figure
+    (options: run_study's)."""
+    return run_study(BUDGET_CURVE, cfg, out_dir, **options)
+
+
 def write_budget_curve(out_dir: str | Path, strategies: list[str]) -> list[Path]:
     """budget_curve.csv, budget_curve.md and budget_curve.png in ``out_dir``."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from pcnav.report.plots import save_figure
-
-    out_dir = Path(out_dir)
-    rows = curve_rows(out_dir, strategies)
-    if not rows:
-        raise PcnavError(f"{out_dir}: no stored results of strategies {', '.join(strategies)}")
-    table_csv, table_md, png = (out_dir / f"budget_curve.{ext}" for ext in ("csv", "md", "png"))
-    write_rows(rows, COLUMNS, table_csv, table_md, curve_markdown(rows))
-    worlds = list(dict.fromkeys(r["world"] for r in rows))
-    fig = Figure(figsize=(6.0 * len(worlds), 4.4), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(worlds), squeeze=False)[0]
-    for world, ax in zip(worlds, axes, strict=True):
-        plot_budget_curve(rows, world, fig=fig, ax=ax)
-    save_figure(fig, png)
-    return [table_csv, table_md, png]
+    return write_study(BUDGET_CURVE, out_dir, strategies)
