@@ -1,4 +1,5 @@
 """Studies beyond Table I, each on top of the experiment layer: the path-matrix property
 (``detours``), replay strategies against the budget (``budget_curve``), odometry noise
-(``noise_sweep``), robots stuck after replay (``stuck``) and paired comparisons of two
-sweeps (``compare``)."""
+(``noise_sweep``), robots stuck after replay (``stuck``), paired comparisons of two
+sweeps (``compare``) and pcnav against deep RL (``compare_rl``). A study of variant
+sweeps keeps the study contract (``contract``: budget_curve does)."""
