@@ -85,7 +85,7 @@ def test_the_installed_pcnav_is_the_wheel_and_finds_its_bundled_files(installed)
 def test_a_short_dynamic_trial_runs_from_another_folder(installed):
     done = run([installed["pcnav"], "run", "table1_dynamic", "--trials", "1", "--budget", "0",
                 "--world", "M000", "--workers", "1", "--no-progress", "--no-figures",
-                "--set", "protocol.max_actions=30"], installed["cwd"])
+                "--set", "protocol.max_actions=40"], installed["cwd"])  # M000: 37 at least
     assert "1 of 1 trials to run" in done.stdout
     out = installed["cwd"] / "results" / "table1_dynamic"
     assert (out / "results.sqlite").is_file() and (out / "table1.md").is_file()
