@@ -3,8 +3,7 @@
 Every case is a test of the suite, listed below by the issue's item; the script runs
 them all in one pytest session, prints a line per item (its cases and how many
 failed) and the total, and exits 0 only when no case failed. A parametrized test
-counts each of its parameters as a case. ``BLOCKED`` lists the cases whose fix lies in
-files this change may not edit, with the change they need; they are not run.
+counts each of its parameters as a case.
 """
 
 from __future__ import annotations
@@ -55,7 +54,8 @@ CASES = {
         "test_envs.py::test_misuse_of_the_constructor_is_one_line_naming_the_argument",
         "test_envs.py::test_stepping_after_a_time_limit_of_gym_make_is_an_error",
         "test_compare.py::test_bad_input_is_one_line_exit_2",
-        "test_inputs.py::test_a_repeated_noise_level_is_refused"],
+        "test_inputs.py::test_a_repeated_noise_level_is_refused",
+        "test_inputs.py::test_a_pos_outside_start_positions_is_refused"],
     "10 bundled world names refused in --set, defaults, Gym": [
         "test_inputs.py::test_bundled_world_names_are_accepted_in_protocol_worlds",
         "test_envs.py::test_a_bundled_world_is_accepted_by_name"],
@@ -65,6 +65,8 @@ CASES = {
         "test_output_folder.py::test_a_write_names_its_target_never_the_temporary"],
     "12 errors that name no field (1e300, --seed -1, dropped table, Gym)": [
         "test_inputs.py::test_a_world_number_no_maze_could_have_is_refused_naming_it",
+        "test_inputs.py::test_world_config_numbers_are_bounded",
+        "test_inputs.py::test_a_world_files_place_cells_must_be_a_regular_file",
         "test_output_folder.py::test_a_dropped_table_is_refused_by_name_and_not_recreated",
         "test_envs.py::test_misuse_of_reset_is_one_line_naming_the_argument"],
     "13 partial writes on a refusal": [
@@ -73,13 +75,6 @@ CASES = {
         "write"],
 }
 """Issue 29's items -> the tests (file::function, under tests/) that hold their cases."""
-
-BLOCKED = {
-    "9 a <pos> inside <feeder> counts as a start": "pcnav/sim/world.py _from_xml: read the "
-    "starts from <startPositions> only (root.findall('startPositions/pos')) and refuse a "
-    "<pos> elsewhere",
-}
-"""Cases whose fix lies in files this change may not edit: the change each needs."""
 
 
 class Outcomes:
@@ -107,9 +102,7 @@ def main() -> int:
         bad = sum(outcome != "passed" for outcome in ran.values()) + (not ran)
         total, failed = total + len(ran), failed + bad
         print(f"{'ok  ' if not bad else 'FAIL'} item {item}: {len(ran)} cases, {bad} failed")
-    for case, change in BLOCKED.items():
-        print(f"BLOCKED item {case}: needs {change}")
-    print(f"{total} cases, {failed} failures ({len(BLOCKED)} blocked, not run)")
+    print(f"{total} cases, {failed} failures")
     return 0 if failed == 0 else 1
 
 

@@ -71,7 +71,8 @@ def test_a_trajectory_panel_shows_the_odometry_when_it_differs():
     (ax,) = [ax for ax in fig.axes if ax.get_title().startswith("episode")]
     dotted = [line for line in ax.get_lines() if line.get_linestyle() == ":"]
     np.testing.assert_allclose(dotted[0].get_xydata(), _episode(2).true_xy + 0.05)
-    assert "believed position (odometry, as localized)" in [t.get_text() for t in fig.legends[0].get_texts()]
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "believed position (odometry, as localized)" in legend
 
 
 def test_fig6_labels_the_linear_part_of_its_axis():

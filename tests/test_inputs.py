@@ -132,3 +132,31 @@ def test_a_repeated_noise_level_is_refused(tmp_path, capsys):
                      str(tmp_path / "out")],
             "robot.noise_levels: repeated level")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_pos_outside_start_positions_is_refused(tmp_path, capsys):
+    """The authors' XML: only a <pos> inside <startPositions> is a start."""
+    xml = tmp_path / "w.xml"
+    walls = "".join(f'<wall x1="{a}" y1="{b}" x2="{c}" y2="{d}" />' for a, b, c, d in (
+        (-1.1, -1.5, -1.1, 1.5), (-1.1, 1.5, 1.1, 1.5), (1.1, -1.5, 1.1, 1.5),
+        (-1.1, -1.5, 1.1, -1.5)))
+    xml.write_text(f'<world>{walls}<startPositions><pos x="1.0" y="-1.4" w="0" />'
+                   '</startPositions><feeder id="1" x="0.5" y="1.0"><pos x="0.5" y="1.0" />'
+                   "</feeder></world>")
+    refused(capsys, ["world", "check", str(xml)], str(xml), "a <pos> outside <startPositions>")
+
+
+def test_a_world_files_place_cells_must_be_a_regular_file(tmp_path, capsys):
+    write_tiny_experiment(tmp_path)
+    world = tmp_path / "worlds" / "tiny.toml"
+    os.mkfifo(tmp_path / "worlds" / "cells.csv")
+    world.write_text('place_cells = "cells.csv"\n' + world.read_text())
+    refused(capsys, ["world", "check", str(world)], str(world), "place_cells",
+            "not a regular file")
+
+
+@pytest.mark.parametrize("override", ["world.goal_radius=1e300", "world.starts=[[0, 1e9]]",
+                                      "world.arena=[-1e300, 1, -1, 1]"])
+def test_world_config_numbers_are_bounded(override):
+    with pytest.raises(ConfigError, match=override.partition("=")[0].replace(".", r"\.")):
+        load_config(None, [override])

@@ -127,9 +127,12 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
 
 
 def _check_bounds(value: Any, meta: typing.Mapping[str, Any], where: str) -> None:
+    """Every number in ``value`` (a list's and a nested list's too) within the bounds."""
     lo, hi = meta.get("min"), meta.get("max")
     for v in value if isinstance(value, list | tuple) else (value,):
-        if isinstance(v, int | float) and not isinstance(v, bool):
+        if isinstance(v, list | tuple):
+            _check_bounds(v, meta, where)
+        elif isinstance(v, int | float) and not isinstance(v, bool):
             if lo is not None and v < lo:
                 raise ConfigError(f"{where}: must be >= {lo}, not {reprlib.repr(v)}")
             if hi is not None and v > hi:

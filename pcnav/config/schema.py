@@ -28,14 +28,23 @@ class WorldConfig:
     """The paper's arena and maze recipe (docs/model.md section 1), used by the generator."""
 
     arena: tuple[float, float, float, float] = param(
-        (-1.1, 1.1, -1.5, 1.5), "arena bounds xmin, xmax, ymin, ymax (m)")
+        (-1.1, 1.1, -1.5, 1.5), "arena bounds xmin, xmax, ymin, ymax (m)", min=-1e6, max=1e6)
     starts: tuple[tuple[float, float], ...] = param(
-        ((1.0, -1.4), (-1.0, -1.4), (-1.0, 0.1), (1.0, 0.1)), "start positions 1-4 (m)")
-    goal: tuple[float, float] = param((0.5, 1.0), "goal position (m)")
-    goal_radius: float = param(0.10, "goal reached within this distance (m)", min=0.0)
-    wall_length: float = param(0.25, "length of each generated interior wall (m)", min=0.0)
-    wall_gap: float = param(0.10, "minimum distance between generated walls (m)", min=0.0)
-    wall_thickness: float = param(0.01, "thickness of the wall boxes in PyBullet (m)", min=0.0)
+        ((1.0, -1.4), (-1.0, -1.4), (-1.0, 0.1), (1.0, 0.1)), "start positions 1-4 (m)",
+        min=-1e6, max=1e6)
+    goal: tuple[float, float] = param((0.5, 1.0), "goal position (m)", min=-1e6, max=1e6)
+    goal_radius: float = param(0.10, "goal reached within this distance (m)", min=0.0,
+                               max=1e6)
+    wall_length: float = param(0.25, "length of each generated interior wall (m)", min=0.0,
+                               max=1e6)
+    wall_gap: float = param(0.10, "minimum distance between generated walls (m)", min=0.0,
+                            max=1e6)
+    wall_thickness: float = param(0.01, "thickness of the wall boxes in PyBullet (m)",
+                                  min=0.0, max=1e6)
+    planner_nodes: int = param(
+        4_000_000, "the planner (A* for the optimal actions) gives up on a start after "
+        "expanding this many lattice nodes (some 150 bytes each; a 250-move detour round "
+        "a 9 x 9 m maze needs ~100,000)", min=1)
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from xml.etree import ElementTree
 import numpy as np
 
 from pcnav.config import RobotConfig, WorldConfig, footprint_of
-from pcnav.errors import WorldError
-from pcnav.files import atomic_path, tomllib
+from pcnav.errors import PcnavError, WorldError
+from pcnav.files import atomic_path, check_input_file, tomllib
 from pcnav.geometry import Footprint, wall_distances, wall_edges
 from pcnav.sim.planner import SearchLimitError, min_actions
 
@@ -170,8 +170,10 @@ def _from_toml(path: Path, cfg: WorldConfig) -> World:
         if not isinstance(cells, str):
             raise WorldError(f"place_cells must be a string, not {reprlib.repr(cells)}")
         cells = str((path.parent / cells).resolve())
-        if not Path(cells).is_file():
-            raise WorldError(f"place_cells: no such file {cells}")
+        try:
+            check_input_file(cells, "place_cells")
+        except PcnavError as err:
+            raise WorldError(str(err)) from None
     walls = _rows(data["walls"], 4, "walls")
     unmapped = _rows(data.get("unmapped", []), 4, "unmapped")
     mapped = None
@@ -216,8 +218,11 @@ def _from_xml(path: Path, cfg: WorldConfig) -> World:
                                0.0, 0.0).boundary()}
     if sides != expected:
         raise WorldError("the first four walls do not close a rectangular arena")
+    positions = [e for block in root.iter("startPositions") for e in block.iter("pos")]
+    if len(positions) != len(list(root.iter("pos"))):
+        raise WorldError("a <pos> outside <startPositions>: only those are starts")
     starts = np.array([attrs(e, ("x", "y"), f"start {i + 1}")
-                       for i, e in enumerate(root.iter("pos"))]).reshape(-1, 2)
+                       for i, e in enumerate(positions)]).reshape(-1, 2)
     feeders = list(root.iter("feeder"))
     if not feeders:
         raise WorldError("no goal (<feeder x y/>)")
@@ -228,13 +233,13 @@ def _from_xml(path: Path, cfg: WorldConfig) -> World:
 
 
 def validate(world: World, footprint: Footprint, step: float = RobotConfig.step, *,
-             max_nodes: int | None = None) -> None:
+             max_nodes: int = WorldConfig.planner_nodes) -> None:
     """Raise WorldError (without the file prefix) unless the world can be used.
 
     Checks: arena, radius and thickness sane; every wall of non-zero length inside the
     arena; at least one start; every start and the goal inside the arena and at least the
     robot's clearance from every wall box; every start can reach the goal region (A*
-    within ``max_nodes`` lattice nodes, None: the planner's MAX_NODES).
+    within ``max_nodes`` lattice nodes).
     """
     x0, x1, y0, y1 = world.arena
     if not (x0 < x1 and y0 < y1):
@@ -303,7 +308,7 @@ def load_world(path: str | Path, *, defaults: WorldConfig | None = None,
         else:
             raise WorldError("unknown world format (expected .toml or .xml)")
         check_name(world.name, "name" if path.suffix.lower() == ".toml" else "file name")
-        validate(world, footprint, step)
+        validate(world, footprint, step, max_nodes=cfg.planner_nodes)
     except WorldError as err:
         raise WorldError(f"{path}: {err}") from None
     except (OSError, UnicodeDecodeError) as err:
