@@ -8,7 +8,6 @@ import pytest
 from sweep_helpers import TINY_WORLD, stored_tiny_run, write_tiny_experiment
 
 from pcnav.cli.main import main
-from pcnav.sim import planner
 from pcnav.sim.world import MAX_WALLS
 
 
@@ -96,14 +95,13 @@ def test_a_bad_config_is_refused_naming_file_and_key(tmp_path, capsys, case):
     assert tree(tmp_path) == before
 
 
-def test_a_step_too_short_for_the_planner_says_so(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(planner, "MAX_NODES", 2000)
+def test_a_step_too_short_for_the_planner_says_so(tmp_path, capsys):
     config = write_tiny_experiment(tmp_path)
     before = tree(tmp_path)
-    refused(capsys, ["run", str(config), "--set", "robot.step=0.001", "--out",
-                     str(tmp_path / "out")],
-            "start 1 (0.38, -0.38): no path to the goal found within 2,000 lattice nodes of "
-            "0.001 m moves", "robot.step too short")
+    refused(capsys, ["run", str(config), "--set", "robot.step=0.001", "--set",
+                     "world.planner_nodes=200", "--out", str(tmp_path / "out")],
+            "start 1 (0.38, -0.38): no path to the goal found within 200 lattice nodes of "
+            "0.001 m moves (world.planner_nodes)", "robot.step too short")
     assert tree(tmp_path) == before
 
 

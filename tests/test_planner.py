@@ -9,14 +9,10 @@ import pytest
 from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
 from pcnav.geometry import HEADINGS, Footprint, action_mask, free_distances, wall_distances
-from pcnav.sim.planner import (
-    OCTILE_MAX,
-    euclidean_shortest,
-    inflated_walls,
-    min_actions,
-    octile,
-    optimal_path,
-)
+from pcnav.sim import plan_cache, planner
+from pcnav.sim.lattice_search import geodesic
+from pcnav.sim.planner import Lattice, SearchLimitError, min_actions, optimal_path
+from pcnav.sim.visibility import OCTILE_MAX, euclidean_shortest, inflated_walls, octile
 from pcnav.sim.world import World, load_world
 from pcnav.sim.worldgen import generate_world
 
@@ -67,13 +63,98 @@ def test_start_on_the_exact_tolerance_is_blocked_on_both_sides():
         assert not mask[j] and mask[2]
 
 
-def test_search_gives_up_after_max_nodes():
-    # The goal is geometrically reachable, but through a gap (0.06 m) the body cannot use.
+def test_search_gives_up_after_max_nodes_naming_the_setting(monkeypatch):
+    monkeypatch.setattr(plan_cache, "_MEMORY", {})  # plan afresh
+    w = world(walls=[[-0.6, 0.0, 1.1, 0.0]])  # a detour round the wall's west end
+    with pytest.raises(SearchLimitError, match=r"no path to the goal found within 30 "
+                       r"lattice nodes of 0.08 m moves \(world.planner_nodes\)"):
+        min_actions(w, (1.0, -1.4), POINT, max_nodes=30)
+    assert min_actions(w, (1.0, -1.4), POINT) > 32
+
+
+def test_a_gap_narrower_than_the_body_is_refused_at_once():
+    # The goal is geometrically reachable, but through a gap (0.06 m) the body cannot use:
+    # the walls grown by its footprint close it, with no search.
     gap = [[-1.1, 0.0, -0.03, 0.0], [0.03, 0.0, 1.1, 0.0]]
     w = world(walls=gap)
     assert min_actions(w, (1.0, -1.4), POINT) > 32
-    with pytest.raises(WorldError, match="no path to the goal found within 300 lattice nodes"):
+    with pytest.raises(WorldError, match="grown by the robot's footprint close every way"):
         min_actions(w, (1.0, -1.4), BODY, max_nodes=300)
+
+
+def pipe(half_width=0.03):
+    """A serpentine pipe: three legs along y = -0.4, 0, 0.4 from x = -0.8 to 0.8, joined
+    by connectors up x = 0.8 and x = -0.8; walls of zero thickness half_width from the
+    centre lines."""
+    w, a, b = half_width, 0.8, 0.4
+    walls = [[-a - w, -b - w, a + w, -b - w], [-a - w, -b + w, a - w, -b + w],
+             [-a - w, -b - w, -a - w, -b + w],  # leg 1 and its west end
+             [a + w, -b - w, a + w, w], [a - w, -b + w, a - w, -w],  # connector 1
+             [-a - w, -w, a - w, -w], [-a + w, w, a + w, w],  # leg 2
+             [-a - w, -w, -a - w, b + w], [-a + w, w, -a + w, b - w],  # connector 2
+             [-a + w, b - w, a + w, b - w], [-a - w, b + w, a + w, b + w],
+             [a + w, b - w, a + w, b + w]]  # leg 3 and its east end
+    return world(walls=walls, goal=(a, b), starts=((-a, -b),), thickness=0.0)
+
+
+def test_hand_computed_minimum_actions_through_a_serpentine():
+    # 0.03 m from the walls on each side, every diagonal ray meets a wall within
+    # 0.03 sqrt(2) < step + margin = 0.10 m, and every move across a leg within 0.03 m:
+    # the point robot moves only along the centre lines, in steps of 0.08 m. Leg 1 is
+    # 1.6 m (20 moves), connector 1 0.4 m (5), leg 2 20, connector 2 5; along leg 3, 18
+    # moves reach x = 0.64, 0.16 m from the goal, and the 19th x = 0.72, inside its
+    # 0.1 m. (Diagonals cannot cut a corner either: from 0.08 m before a junction's
+    # centre, the ray at 45 degrees meets the leg's inner wall 0.05 m before its end.)
+    w = pipe()
+    path = optimal_path(w, w.starts[0], POINT)
+    assert len(path) - 1 == 20 + 5 + 20 + 5 + 19
+    moves = np.diff(path, axis=0)
+    assert np.allclose(np.abs(moves).max(axis=1), 0.08) and np.allclose(moves.prod(axis=1), 0)
+    # Wide open (0.1 m each side), diagonals cut the corners: fewer moves.
+    assert min_actions(pipe(0.1), (-0.8, -0.4), POINT) < 69
+
+
+def test_the_compiled_mask_is_the_simulators_rule():
+    w = generate_world(20, 3)
+    rng = np.random.default_rng(0)
+    points = rng.uniform((-1.1, -1.5), (1.1, 1.5), size=(300, 2))
+    for fp in (POINT, BODY):
+        lattice = Lattice(w, fp, 0.08)
+        expected = [action_mask(free_distances(p, w.edges(), fp, 0.08 + fp.clearance + 1.0),
+                                0.08, fp.clearance) for p in points]
+        assert (lattice.masks(points) == np.array(expected)).all()
+
+
+def test_the_heuristic_is_a_lower_bound_tighter_than_the_straight_line():
+    w = world(walls=[[-0.6, 0.0, 1.1, 0.0], [-1.1, 0.6, 0.6, 0.6]])
+    for fp in (POINT, BODY):
+        data, mode, _ = planner._heuristic(w, fp, w.starts[0], "geodesic")
+        bound = (geodesic(*w.starts[0], *data) - OCTILE_MAX * 0.1) / 0.08
+        assert mode == 1
+        assert octile(w.goal - w.starts[0]) / 0.08 + 10 < bound <= min_actions(w, w.starts[0], fp)
+
+
+def test_a_wall_behind_the_goal_leaves_the_straight_heuristic():
+    # The wall's far side lies 0.055 m from the goal: a point of the goal disc beyond it
+    # does not see the centre, so the geodesic to the centre is no bound there.
+    w = world(walls=[[0.3, 1.05, 0.7, 1.05], [-0.6, 0.0, 1.1, 0.0]])
+    assert planner._heuristic(w, POINT, w.starts[0], "geodesic")[1] == 0
+    assert min_actions(w, w.starts[0], POINT) == min_actions(
+        world(walls=[[-0.6, 0.0, 1.1, 0.0]]), w.starts[0], POINT)
+
+
+def test_a_long_plan_is_kept_on_disk(tmp_path, monkeypatch):
+    monkeypatch.setenv("PCNAV_CACHE", str(tmp_path))
+    monkeypatch.setattr(plan_cache, "CACHE_SECONDS", -1.0)  # keep every plan
+    monkeypatch.setattr(plan_cache, "_MEMORY", {})
+    w = world(walls=[[-0.6, 0.0, 1.1, 0.0]])
+    path = optimal_path(w, (1.0, -1.4), POINT)
+    assert len(list(tmp_path.glob("*.json"))) == 1
+    monkeypatch.setattr(plan_cache, "_MEMORY", {})
+    monkeypatch.setattr(planner, "_astar", None)  # no planning from here on
+    assert (optimal_path(w, (1.0, -1.4), POINT) == path).all()
+    with pytest.raises(TypeError):  # another robot: another plan
+        optimal_path(w, (1.0, -1.4), BODY)
 
 
 def test_unreachable_goal_is_a_world_error():

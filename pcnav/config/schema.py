@@ -42,9 +42,9 @@ class WorldConfig:
     wall_thickness: float = param(0.01, "thickness of the wall boxes in PyBullet (m)",
                                   min=0.0, max=1e6)
     planner_nodes: int = param(
-        4_000_000, "the planner (A* for the optimal actions) gives up on a start after "
-        "expanding this many lattice nodes (some 150 bytes each; a 250-move detour round "
-        "a 9 x 9 m maze needs ~100,000)", min=1)
+        1_500_000, "the planner (A* for the optimal actions) gives up on a start after "
+        "expanding this many lattice nodes (at most ~200 bytes each: 300 MB; a 300-move "
+        "way through a 9 x 9 m maze expands ~330,000)", min=1)
 
 
 @dataclass(frozen=True)

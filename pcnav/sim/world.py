@@ -233,13 +233,13 @@ def _from_xml(path: Path, cfg: WorldConfig) -> World:
 
 
 def validate(world: World, footprint: Footprint, step: float = RobotConfig.step, *,
-             max_nodes: int = WorldConfig.planner_nodes) -> None:
+             max_nodes: int = WorldConfig.planner_nodes, heuristic: str = "geodesic") -> None:
     """Raise WorldError (without the file prefix) unless the world can be used.
 
     Checks: arena, radius and thickness sane; every wall of non-zero length inside the
     arena; at least one start; every start and the goal inside the arena and at least the
     robot's clearance from every wall box; every start can reach the goal region (A*
-    within ``max_nodes`` lattice nodes).
+    with that ``heuristic`` within ``max_nodes`` lattice nodes, pcnav.sim.planner).
     """
     x0, x1, y0, y1 = world.arena
     if not (x0 < x1 and y0 < y1):
@@ -274,7 +274,7 @@ def validate(world: World, footprint: Footprint, step: float = RobotConfig.step,
         raise WorldError(f"the robot's step must be > 0 m, not {step!r}")
     for i, s in enumerate(world.starts):
         try:
-            min_actions(world, s, footprint, step, max_nodes=max_nodes)
+            min_actions(world, s, footprint, step, max_nodes=max_nodes, heuristic=heuristic)
         except SearchLimitError as err:
             raise WorldError(f"start {i + 1} ({s[0]:g}, {s[1]:g}): {err.reason}") from None
         except WorldError:

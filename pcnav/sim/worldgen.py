@@ -40,9 +40,10 @@ MIN_DISTANCE = 1.0
 """Default minimum distance between random starts and the goal (m)."""
 
 PLAN_NODES = 10_000
-"""A* expansions allowed per start when a generated layout is validated: a layout whose
-start needs more (a path through a labyrinth, or none at all, which A* can only prove by
-exhausting a dense lattice) is redrawn rather than searched for minutes."""
+"""A* expansions allowed per start when a random layout is validated, with the straight
+(octile) heuristic: a layout whose start needs more (a path through a labyrinth, or
+none at all) is redrawn. The rule the shipped mazes and suites were drawn by: the same
+seed draws the same world."""
 
 GRID = 0.005
 """Cell size of the occupancy grid that screens layouts before the planner (m)."""
@@ -241,7 +242,7 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
         if not _passable(world, footprint):
             continue
         try:
-            validate(world, footprint, step, max_nodes=PLAN_NODES)
+            validate(world, footprint, step, max_nodes=PLAN_NODES, heuristic="straight")
         except WorldError:
             continue
         return world
