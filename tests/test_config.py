@@ -18,7 +18,8 @@ def write(tmp_path, text):
 def test_defaults_are_model_md():
     cfg = load_config(None)
     assert (cfg.learning.gamma, cfg.learning.alpha_v, cfg.learning.alpha_q) == (0.95, 0.4, 0.4)
-    assert (cfg.place_cells.columns, cfg.place_cells.rows, cfg.place_cells.radius) == (20, 28, 0.16)
+    assert (cfg.place_cells.columns, cfg.place_cells.rows, cfg.place_cells.radius) == (0, 0, 0.16)
+    assert cfg.place_cells.spacing == (2.2 / 19, 3.0 / 27)  # the paper's 20 x 28 grid
     assert cfg.place_cells.alpha == 0.001
     assert cfg.replay.threshold == 1e-4 and cfg.replay.max_sequence_events == 1000
     assert cfg.protocol.budgets == [0, 16_000_000] and cfg.protocol.trials == 50

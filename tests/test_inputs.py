@@ -52,6 +52,16 @@ def test_a_place_cell_file_that_cannot_be_a_layout_is_refused_naming_key_and_fil
     assert files(tmp_path) == before
 
 
+def test_a_grid_too_sparse_to_cover_the_world_is_refused_naming_the_spot(tmp_path, capsys):
+    config = write_tiny_experiment(tmp_path)  # 1 m x 1 m, fields of 0.16 m
+    refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1",
+                     "--set", "place_cells.columns=4", "--set", "place_cells.rows=4"],
+            "place_cells.columns x rows (4 x 4): the place cells leave free space of tiny "
+            "that no field reaches above its border activation (place_cells.alpha): the "
+            "largest spot is at (", "75.7 mm beyond every field, 0.333 m x 0.333 m apart")
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_uniform_grid_too_dense_for_a_path_matrix_is_refused(tmp_path, capsys):
     config = write_tiny_experiment(tmp_path)
     refused(capsys, ["run", str(config), "--out", str(tmp_path / "out"), "--workers", "1",

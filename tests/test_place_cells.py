@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from pcnav.config import PlaceCellConfig, WorldConfig
-from pcnav.core.place_cells import PlaceCellError, PlaceCells
+from pcnav.core.place_cells import PlaceCellError, PlaceCells, uncovered_spot, uniform_shape
 from pcnav.errors import PcnavError
+from pcnav.sim.world import World
 
 ARENA = WorldConfig().arena
 SCS = Path(__file__).resolve().parents[2] / "shared/reference/scs"
@@ -136,8 +137,47 @@ def test_a_world_that_names_its_layout_runs_with_it_unless_the_config_names_one(
     grid = PlaceCellConfig()
     np.testing.assert_array_equal(PlaceCells.for_world(grid, world).centres,
                                   [[0.0, 0.0], [0.1, 0.1]])
-    assert len(PlaceCells.for_world(grid, plain)) == grid.columns * grid.rows
+    assert len(PlaceCells.for_world(grid, plain)) == 20 * 28
     # A CSV layout of the config wins over the world's, and is relative to the world file.
     csv_layout = PlaceCellConfig(layout="config.csv")
     for w in (world, plain):
         np.testing.assert_array_equal(PlaceCells.for_world(csv_layout, w).centres, [[0.5, 0.5]])
+
+
+def open_world(arena, walls=(), thickness=0.01):
+    return World("open", arena, np.array(walls, dtype=float).reshape(-1, 4),
+                 np.array([[0.0, 0.0]]), np.array([0.5, 0.5]), 0.1, thickness)
+
+
+def test_the_default_grid_keeps_the_papers_density_at_two_arena_sizes():
+    paper = PlaceCells.for_world(PlaceCellConfig(), open_world(ARENA))
+    assert len(paper) == 560  # exactly the paper's 20 x 28 grid, as in Table I
+    np.testing.assert_array_equal(paper.centres, PlaceCells.uniform(
+        PlaceCellConfig(columns=20, rows=28), ARENA).centres)
+    big = (-2.2, 2.2, -3.0, 3.0)  # twice as wide and long: four times the area
+    cells = PlaceCells.for_world(PlaceCellConfig(), open_world(big))
+    assert uniform_shape(PlaceCellConfig(), big) == (39, 55) and len(cells) == 2145
+    # Grid squares per m^2 (the borders' extra row and column aside) as in the paper's.
+    assert 38 * 54 / (4.4 * 6.0) == pytest.approx(19 * 27 / (2.2 * 3.0))
+    spacing = np.diff(np.unique(cells.centres[:, 0]))[0], np.diff(np.unique(cells.centres[:, 1]))[0]
+    assert spacing == pytest.approx((2.2 / 19, 3.0 / 27)) and (cells.radii == 0.16).all()
+    # Explicit columns and rows stay honoured, one of them alone too.
+    assert uniform_shape(PlaceCellConfig(columns=10, rows=12), big) == (10, 12)
+    assert uniform_shape(PlaceCellConfig(columns=10), big) == (10, 55)
+
+
+def test_the_coverage_check_refuses_a_stretched_grid():
+    big = open_world((-2.2, 2.2, -3.0, 3.0))
+    stretched = PlaceCells.uniform(PlaceCellConfig(columns=20, rows=28), big.arena)
+    (x, y), depth = uncovered_spot(stretched, big)
+    # The centre of a grid square: 0.1605 m from its four corners' centres, 0.16 m fields.
+    assert depth == pytest.approx(np.hypot(4.4 / 38, 6.0 / 54) - 0.16)
+    assert np.isclose((x + 2.2) % (4.4 / 19), 2.2 / 19) and np.isclose((y + 3.0) % (6.0 / 27),
+                                                                          3.0 / 27)
+    assert uncovered_spot(PlaceCells.for_world(PlaceCellConfig(), big), big) is None
+    # Space inside a wall box needs no field: a wall 0.05 m thick over the gap between
+    # two fields (|x| < 0.023 m) leaves none free.
+    cells = PlaceCells(np.array([[-0.5, 0.0], [0.5, 0.0]]), np.array([0.48, 0.48]), 0.001)
+    arena = (-0.9, 0.9, -0.05, 0.05)
+    assert abs(uncovered_spot(cells, open_world(arena))[0][0]) < 0.023
+    assert uncovered_spot(cells, open_world(arena, [[0.0, -0.05, 0.0, 0.05]], 0.05)) is None

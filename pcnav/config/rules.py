@@ -58,6 +58,8 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
             yield (f"robot.{key}",), f"must be > 0, not {getattr(robot, key)!r}"
     if cfg.place_cells.radius <= 0.0:
         yield ("place_cells.radius",), f"must be > 0, not {cfg.place_cells.radius!r}"
+    if min(cfg.place_cells.spacing) <= 0.0:
+        yield ("place_cells.spacing",), f"must be > 0, not {list(cfg.place_cells.spacing)!r}"
     for key, values in (("budgets", protocol.budgets), ("trials", [protocol.trials]),
                         ("max_actions", [protocol.max_actions])):
         for value in values:

@@ -52,8 +52,14 @@ class PlaceCellConfig:
     """Place-cell layout and activation (docs/model.md section 2)."""
 
     layout: str = param("uniform", "'uniform' (grid below) or a CSV file of x,y,r")
-    columns: int = param(20, "uniform grid: cells along x", min=1)
-    rows: int = param(28, "uniform grid: cells along y", min=1)
+    columns: int = param(0, "uniform grid: cells along x, the arena's sides included; 0: as "
+                         "many as keep spacing (20 over the paper's 2.2 m)", min=0)
+    rows: int = param(0, "uniform grid: cells along y; 0: as many as keep spacing (28 over "
+                      "the paper's 3.0 m)", min=0)
+    spacing: tuple[float, float] = param(
+        (2.2 / 19, 3.0 / 27), "uniform grid: distance between neighbouring centres along x "
+        "and y that columns = 0 and rows = 0 keep at any arena size (m): the paper's 20 x 28 "
+        "grid over 2.2 m x 3.0 m, 0.1158 m x 0.1111 m", min=0.0)
     radius: float = param(0.16, "uniform grid: field radius of every cell (m)", min=0.0)
     alpha: float = param(0.001, "unnormalised activation at the field border", min=0.0, max=1.0)
 

@@ -13,6 +13,7 @@ largest radius, so that a lookup reads 3 x 3 bins instead of every cell.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import math
@@ -20,13 +21,32 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from scipy.spatial import QhullError, Voronoi, cKDTree
 
 from pcnav.config import PlaceCellConfig
 from pcnav.errors import PcnavError
+from pcnav.geometry import wall_distances
 
 
 class PlaceCellError(PcnavError):
     """A place-cell layout (CSV file or parameters) that cannot be used."""
+
+
+COVERAGE_GRID = 0.02
+"""Spacing of the points (m) at which :func:`uncovered_spot` looks for free space no
+field reaches (with the corners of the centres' Voronoi diagram, where a grid of equal
+fields leaves its largest gaps)."""
+
+
+def uniform_shape(cfg: PlaceCellConfig, arena: tuple[float, float, float, float]
+                  ) -> tuple[int, int]:
+    """(columns, rows) of the uniform grid: cfg.columns and cfg.rows, or where one is 0,
+    as many cells as keep cfg.spacing (m) across the arena, its sides included (20 x 28
+    over the paper's 2.2 m x 3.0 m, 39 x 55 over 4.4 m x 6.0 m), at least 2."""
+    xmin, xmax, ymin, ymax = arena
+    follow = [max(2, round(length / gap) + 1)
+              for length, gap in zip((xmax - xmin, ymax - ymin), cfg.spacing, strict=True)]
+    return cfg.columns or follow[0], cfg.rows or follow[1]
 
 
 class CentreActivations(NamedTuple):
@@ -80,14 +100,17 @@ class PlaceCells:
     @classmethod
     def uniform(cls, cfg: PlaceCellConfig,
                 arena: tuple[float, float, float, float]) -> PlaceCells:
-        """The cfg.columns x cfg.rows grid covering the arena, borders included.
+        """The columns x rows grid covering the arena, borders included
+        (:func:`uniform_shape`: the paper's 20 x 28 in its 2.2 m x 3.0 m arena, its
+        spacing in any other).
 
         x = linspace(xmin, xmax, columns), y = linspace(ymin, ymax, rows); cells are
         numbered row by row from (xmin, ymin), x varying fastest (as in u16_20.csv).
         """
         xmin, xmax, ymin, ymax = arena
-        x = np.linspace(xmin, xmax, cfg.columns)
-        y = np.linspace(ymin, ymax, cfg.rows)
+        columns, rows = uniform_shape(cfg, arena)
+        x = np.linspace(xmin, xmax, columns)
+        y = np.linspace(ymin, ymax, rows)
         gx, gy = np.meshgrid(x, y)
         centres = np.stack([gx.ravel(), gy.ravel()], axis=1)
         return cls(centres, np.full(len(centres), cfg.radius), cfg.alpha)
@@ -213,3 +236,38 @@ class PlaceCells:
         """(N,) bool: whether each cell's field contains xy (|xy - c_i| < r_i)."""
         xy = np.asarray(xy, dtype=float).reshape(2)
         return ((self.centres - xy) ** 2).sum(axis=1) < self.radii ** 2
+
+
+def uncovered_spot(cells: PlaceCells, world) -> tuple[np.ndarray, float] | None:
+    """The free point of ``world`` farthest outside every field, and how far outside the
+    nearest field's border it lies (m, >= 0: activations there are alpha at most), or
+    None where every free point lies inside some field (d < r).
+
+    Free: inside the arena and outside every wall box. Looked for on a COVERAGE_GRID
+    grid and at the corners of the centres' Voronoi diagram. world: anything with
+    ``arena``, ``segments()`` and ``wall_thickness``, as :class:`pcnav.sim.world.World`.
+    """
+    xmin, xmax, ymin, ymax = world.arena
+    gx, gy = np.meshgrid(np.arange(xmin, xmax + COVERAGE_GRID / 2, COVERAGE_GRID),
+                         np.arange(ymin, ymax + COVERAGE_GRID / 2, COVERAGE_GRID))
+    points = np.stack([np.minimum(gx, xmax).ravel(), np.minimum(gy, ymax).ravel()], axis=1)
+    if len(cells) >= 4:
+        with contextlib.suppress(QhullError):  # centres on one line: no diagram
+            corners = Voronoi(cells.centres).vertices
+            inside = ((corners[:, 0] >= xmin) & (corners[:, 0] <= xmax)
+                      & (corners[:, 1] >= ymin) & (corners[:, 1] <= ymax))
+            points = np.vstack([points, corners[inside]])
+    tree = cKDTree(cells.centres)
+    dist, idx = tree.query(points, k=min(16, len(cells)))
+    dist, idx = dist.reshape(len(points), -1), idx.reshape(len(points), -1)
+    outside = (dist - cells.radii[idx]).min(axis=1)
+    points, outside = points[outside >= 0], outside[outside >= 0]
+    # Fields beyond the 16 nearest may reach a point all those miss: ask them all.
+    reach = [np.flatnonzero(((cells.centres - p) ** 2).sum(axis=1) < cells.radii ** 2).size == 0
+             for p in points]
+    points, outside = points[reach], outside[reach]
+    free = wall_distances(points, world.segments(), world.wall_thickness) > 0.0
+    if not free.any():
+        return None
+    k = int(np.argmax(np.where(free, outside, -np.inf)))
+    return points[k], float(outside[k])

@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 
 from pcnav.bundled import world_file
 from pcnav.config import Config
+from pcnav.core.place_cells import uncovered_spot, uniform_shape
 from pcnav.errors import ConfigError, critical_section
 from pcnav.experiment.backend import Backend, TrialSpec
 from pcnav.experiment.folder import check_out_dir, output_folder, results_folder_lock
@@ -90,8 +91,10 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
 
 
 def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
-    """The world's place-cell file (if any) is a regular file of bounded size, and some
-    cell's field reaches into the arena. cells(): the world's PlaceCells."""
+    """The world's place-cell file (if any) is a regular file of bounded size, some
+    cell's field reaches into the arena, the path matrix is of bounded size, and every
+    free point of the world lies in some field (pcnav.core.place_cells.uncovered_spot).
+    cells(): the world's PlaceCells."""
     layout = cfg.place_cells.layout
     key = f"{source}: place_cells.layout"
     if layout == "uniform" and world.place_cells:
@@ -111,13 +114,25 @@ def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
     tree = cKDTree(cells.centres)  # the path matrix's candidate pairs, counted, not listed
     reach = 2.0 * cells.radii.max() + cfg.robot.step
     pairs = (int(tree.count_neighbors(tree, reach)) - len(cells)) // 2
+    columns, rows = uniform_shape(cfg.place_cells, world.arena)
+    where = f"{key}: {layout}" if layout != "uniform" else (
+        f"{source}: place_cells.columns x rows ({columns} x {rows})")
     if pairs > MAX_CELL_PAIRS:
-        where = f"{key}: {layout}" if layout != "uniform" else (
-            f"{source}: place_cells.columns x rows ({cfg.place_cells.columns} x "
-            f"{cfg.place_cells.rows})")
         raise ConfigError(f"{where}: {len(cells):,} place cells make {pairs:,} pairs of cells "
                           f"within reach of each other, more than a path matrix holds "
                           f"({MAX_CELL_PAIRS:,})")
+    spot = uncovered_spot(cells, world)
+    if spot is not None:
+        (x, y), depth = spot
+        grid = "" if layout != "uniform" else (
+            f", {(xmax - xmin) / max(columns - 1, 1):.3g} m x "
+            f"{(ymax - ymin) / max(rows - 1, 1):.3g} m "
+            f"apart with fields of {cfg.place_cells.radius:g} m (columns = rows = 0 keep "
+            "place_cells.spacing at any arena size)")
+        raise ConfigError(f"{where}: the place cells leave free space of {world.name} that no "
+                          f"field reaches above its border activation (place_cells.alpha): "
+                          f"the largest spot is at ({x:.3f}, {y:.3f}), {depth * 1000:.1f} mm "
+                          f"beyond every field{grid}")
 
 
 MAX_CELL_PAIRS = 2_000_000
