@@ -1,5 +1,6 @@
 """A sweep's local workers end with the process that started them, whatever ends it:
-SIGKILL and SIGQUIT (no handler runs), SIGHUP (handled like SIGTERM)."""
+SIGKILL and SIGQUIT (no handler runs), SIGINT, SIGTERM and SIGHUP (handled: the command
+says so in its last line, with no Python warning after it, and keeps its stored trials)."""
 
 import contextlib
 import os
@@ -27,7 +28,10 @@ def no_core_dump():
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
 
 
-@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGHUP, signal.SIGQUIT],
+HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGQUIT, *HANDLED],
                          ids=lambda s: s.name)
 def test_no_worker_outlives_its_parent(tmp_path, signum):
     config = write_tiny_experiment(tmp_path)
@@ -36,7 +40,8 @@ def test_no_worker_outlives_its_parent(tmp_path, signum):
         [sys.executable, "-m", "pcnav", "run", str(config), "--out", str(out), "--budget", "0",
          "--budget", "1e15", "--trials", "1", "--workers", "2", "--no-figures",
          "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        start_new_session=True, cwd=tmp_path, preexec_fn=no_core_dump)
+        start_new_session=True, cwd=tmp_path, preexec_fn=no_core_dump,
+        env={**os.environ, "PCNAV_CACHE": ""})  # no plan on disk: the workers plan (tqdm)
     parent = psutil.Process(process.pid)
     try:
         deadline = time.monotonic() + 120
@@ -48,9 +53,13 @@ def test_no_worker_outlives_its_parent(tmp_path, signum):
         assert len(family) >= 2  # the workers (and the resource tracker)
         process.send_signal(signum)
         _, err = process.communicate(timeout=30)
-        if signum == signal.SIGHUP:
-            assert process.returncode == 128 + signum, err.decode()
-            assert err.decode().strip().splitlines()[-1].startswith("pcnav: stopped by SIGHUP")
+        if signum in HANDLED:
+            err = err.decode()
+            assert process.returncode == 128 + signum, err
+            # no "resource_tracker: ... leaked semaphore objects" from stopped workers
+            assert "Warning" not in err and "resource_tracker" not in err, err
+            assert err.strip().splitlines()[-1].startswith(f"pcnav: stopped by {signum.name}")
+            assert stored_trials(out / "results.sqlite") == 1
         _, alive = psutil.wait_procs(family, timeout=5)  # polls; returns once all are gone
         assert alive == [], f"left behind: {alive}"
     finally:

@@ -73,16 +73,33 @@ def die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="pcnav-parent-watch", daemon=True).start()
 
 
+def no_named_semaphores() -> None:
+    """Keep this worker from holding named semaphores that outlive it.
+
+    A worker is stopped by SIGTERM (or SIGKILL) in the middle of a trial, so it never
+    runs its exit finalizers. A multiprocessing lock it made (a named POSIX semaphore,
+    recorded by the parent's resource tracker) is then never unlinked: the tracker
+    unlinks it when the parent exits and prints "resource_tracker: There appear to be N
+    leaked semaphore objects" on the user's terminal, after pcnav's last line. tqdm
+    makes one such lock for its first bar (the planner's, in a trial). It only guards
+    bars shared with forked children, and a spawned worker forks none, so a thread lock
+    does the same job."""
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
+
+
 _worker_session: Session | None = None
 
 
 def _init_worker(config: dict[str, Any], parent: int) -> None:
     """Process-pool initialiser: one Session (one set of PyBullet clients) per process,
-    ending with its ``parent``."""
+    ending with its ``parent`` and leaving no named semaphore behind when stopped."""
     global _worker_session
     die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers (Ctrl-C)
     signal.signal(signal.SIGHUP, signal.SIG_IGN)  # (a closed terminal): the parent does
+    no_named_semaphores()
     _worker_session = Session(from_dict(config, "<worker>"))
 
 
