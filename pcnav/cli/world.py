@@ -3,6 +3,8 @@
 - ``generate --walls N --seed S --out FILE [--name NAME] [--wall-length L | LO:HI]
   [--random-starts N] [--random-goal] [--min-distance D]``: a random valid world
   (docs/model.md section 1), written as pcnav TOML; nothing is written on failure.
+- ``recipe rooms|serpentine|u-trap|large --seed S --out FILE [--scale K] [--walls N]``:
+  a structured valid world (pcnav.sim.recipes), written as pcnav TOML.
 - ``suite --seed S --out DIR``: a whole evaluation suite (every clutter class of
   :data:`pcnav.sim.worldgen.SUITE_CLASSES`), one TOML file per world and a README.md
   listing them; nothing is written on failure.
@@ -56,6 +58,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="least distance between random starts and the goal "
                           f"(m; default {MIN_DISTANCE:g})")
     gen.set_defaults(func=generate)
+
+    recipe = sub.add_parser("recipe", help="write a structured valid world (pcnav TOML)",
+                            description="write a structured valid world (pcnav TOML): rooms "
+                            "with doors, a serpentine, a U trap, or a large arena of many walls")
+    recipe.add_argument("kind", choices=("rooms", "serpentine", "u-trap", "large"))
+    recipe.add_argument("--seed", type=int, required=True,
+                        help="random seed (same seed, same world)")
+    recipe.add_argument("--out", required=True, help="world file to write (.toml)")
+    recipe.add_argument("--scale", type=float, default=None, metavar="K",
+                        help="arena K times the paper's 2.2 m x 3.0 m each way (default 1; "
+                             "large: 2)")
+    recipe.add_argument("--walls", type=int, default=None, metavar="N",
+                        help="serpentine: walls across (default 4); large: random walls "
+                             "(default 20 K^2)")
+    recipe.set_defaults(func=write_recipe)
 
     suite = sub.add_parser("suite", help="write a whole evaluation suite of worlds")
     suite.add_argument("--seed", type=int, required=True,
@@ -125,6 +142,31 @@ def generate(args: argparse.Namespace) -> int:
                                min_distance=args.min_distance, progress=drawn)
         tmp.write_text(to_toml(world, relative_to=out.resolve().parent,
                                header=_header(_generate_options(args))), encoding="utf-8")
+    print(f"{out}: {world.name}, {len(world.walls)} walls")
+    return 0
+
+
+def write_recipe(args: argparse.Namespace) -> int:
+    """One world of a structured recipe (pcnav.sim.recipes), written atomically."""
+    from pcnav.sim.recipes import RECIPES
+    from pcnav.sim.world import to_toml
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".toml" or out.is_dir():
+        raise PcnavError(f"--out {out}: a world is written as a .toml file")
+    if not out.resolve().parent.is_dir():
+        raise PcnavError(f"--out {out}: no such folder {out.parent}")
+    if args.walls is not None and args.kind not in ("serpentine", "large"):
+        raise PcnavError(f"--walls: {args.kind} has no wall count")
+    options = {k: v for k, v in (("scale", args.scale), ("walls", args.walls)) if v is not None}
+    with atomic_path(out) as tmp:
+        world = RECIPES[args.kind](args.seed, **options)
+        made = " ".join([args.kind, f"--seed {args.seed}"]
+                        + [f"--{k} {v:g}" for k, v in options.items()])
+        tmp.write_text(to_toml(world, relative_to=out.resolve().parent,
+                               header=f"pcnav world file, made by: pcnav world recipe {made}\n"
+                               "valid for pcnav's body robot and the point robot"),
+                       encoding="utf-8")
     print(f"{out}: {world.name}, {len(world.walls)} walls")
     return 0
 

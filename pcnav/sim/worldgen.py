@@ -178,7 +178,8 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
                    name: str | None = None, wall_length: tuple[float, float] | None = None,
                    random_starts: int = 0, random_goal: bool = False,
                    min_distance: float = MIN_DISTANCE, max_layouts: int = MAX_LAYOUTS,
-                   wall_draws: int = WALL_DRAWS,
+                   wall_draws: int = WALL_DRAWS, heuristic: str = "straight",
+                   max_nodes: int = PLAN_NODES,
                    progress: Callable[[int], None] | None = None) -> World:
     """A valid world of ``n_walls`` random walls, the same for the same seed.
 
@@ -190,9 +191,11 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
     ``cfg.starts``; random_goal: a goal drawn at random instead of ``cfg.goal`` (drawn
     before the starts); min_distance: the least distance between any two random points
     and between a random point and the fixed goal or starts it must keep away from (m).
-    Raises WorldError when no valid layout turns up within ``max_layouts`` layouts, or
-    at once when the request cannot be met. ``progress(k)`` is called as layout k (1, 2,
-    ...) is drawn.
+    heuristic, max_nodes: the planner's, validating each layout (the default, the
+    straight search within PLAN_NODES, is the rule the shipped worlds were drawn by;
+    'geodesic' and the planner's own limit keep large arenas). Raises WorldError when no
+    valid layout turns up within ``max_layouts`` layouts, or at once when the request
+    cannot be met. ``progress(k)`` is called as layout k (1, 2, ...) is drawn.
     """
     cfg = cfg or WorldConfig()
     footprint = footprint or footprint_of(BODY)
@@ -242,7 +245,7 @@ def generate_world(n_walls: int, seed: int, *, cfg: WorldConfig | None = None,
         if not _passable(world, footprint):
             continue
         try:
-            validate(world, footprint, step, max_nodes=PLAN_NODES, heuristic="straight")
+            validate(world, footprint, step, max_nodes=max_nodes, heuristic=heuristic)
         except WorldError:
             continue
         return world
