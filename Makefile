@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/online.py
 	$(PY) benchmarks/scale.py
 	$(PY) benchmarks/sweep.py
+	$(PY) benchmarks/planner.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check pcnav tests benchmarks tools
