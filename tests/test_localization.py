@@ -46,9 +46,11 @@ def scanning_sim():
         yield sim
 
 
-@pytest.mark.parametrize("offset", [(0.03, -0.02, 0.05), (-0.04, 0.03, -0.08), (0.0, 0.05, 0.0)])
+@pytest.mark.parametrize("offset", [(0.03, -0.02, 0.05), (-0.02, 0.03, -0.08), (0.0, 0.035, 0.0),
+                                    (0.01, 0.01, math.radians(30.0))])
 def test_the_matcher_recovers_a_known_offset(scanning_sim, offset):
-    """A scan at the true pose, matched from a prior a few cm and degrees off, lands on it."""
+    """A scan at the true pose, matched from a prior a few cm and degrees off (or 30
+    degrees: an in-place turn's slip, found by the heading search), lands on it."""
     sim = scanning_sim
     sim.reset(START, 0.3, scan_rng=np.random.default_rng(1))
     truth = sim.true_pose()
@@ -57,6 +59,22 @@ def test_the_matcher_recovers_a_known_offset(scanning_sim, offset):
     assert match.accepted and match.inlier_share > 0.9
     assert math.dist(match.pose[:2], truth[:2]) < 0.005
     assert heading_gap(match.pose[2], truth[2]) < math.radians(0.5)
+
+
+def test_a_large_correction_is_spread_over_actions(scanning_sim):
+    """A prior 10 cm off: the first match moves the belief max_correction (4 cm) toward the
+    scan's pose, and three matches reach it."""
+    sim = scanning_sim
+    sim.reset(START, 0.0, scan_rng=np.random.default_rng(1))
+    truth = sim.true_pose()
+    belief = truth + np.array([0.10, 0.0, 0.0])
+    gaps = []
+    for seed in range(3):
+        belief = sim.matcher.estimate(sim.scanner.scan(truth, np.random.default_rng(seed)),
+                                      belief).pose
+        gaps.append(math.dist(belief[:2], truth[:2]))
+    assert gaps[0] == pytest.approx(0.06, abs=0.003)
+    assert gaps[1] == pytest.approx(0.02, abs=0.003) and gaps[2] < 0.005
 
 
 def test_compiled_matcher_equals_its_python_twin(scanning_sim):
@@ -180,10 +198,11 @@ def test_unmapped_walls_are_in_the_scene_but_not_the_map():
 
 
 def test_a_wrong_map_leaves_the_estimate_near_the_true_pose():
-    """Beside the unmapped box the matcher takes its returns for outliers (measured: the
-    inlier share falls to ~0.7, from 1.0 without the box), and 150 actions at 2 % noise
-    keep the pose within 2 cm (measured: 10 mm at most, 3.5 mm median; 4.7 and 1.8 mm
-    without the box)."""
+    """Beside the unmapped box the matcher takes its returns for outliers; where they are
+    more than 30 % of a scan the gate refuses the match and odometry carries the pose
+    (measured: 6 of 150 refused, the inlier share down to 0.67 from 1.0 without the box),
+    and 150 actions at 2 % noise keep the pose within 3 cm (measured: 20 mm at most,
+    3.7 mm median; 5.4 and 2.1 mm without the box)."""
     world = load_world(REPO / "worlds" / "localization" / "M204-box.toml")
     robot = dataclasses.replace(SCANNING, wheel_slip=0.02, encoder_noise=0.02)
     shares = []
@@ -194,9 +213,10 @@ def test_a_wrong_map_leaves_the_estimate_near_the_true_pose():
         for _ in range(150):
             poses.append(free_walk(sim, rng, 1)[0])
             shares.append(sim.last_match.inlier_share)
+        assert sim.rejected_matches > 0
     poses = np.array(poses)
     assert min(shares) < 0.85
-    assert np.hypot(*(poses[:, :2] - poses[:, 3:5]).T).max() < 0.02
+    assert np.hypot(*(poses[:, :2] - poses[:, 3:5]).T).max() < 0.03
 
 
 def test_pose_errors_of_an_episode():
@@ -229,6 +249,7 @@ def test_a_trial_reports_pose_errors_and_is_deterministic():
     (["robot.motion='dynamic'", "robot.shape='body'", "scanner.beams=0"], "scanner.beams"),
     (["robot.motion='dynamic'", "robot.shape='body'", "scanner.max_range=0.04"],
      "scanner.max_range"),
+    (["scan_match.max_correction=0.05"], "scan_match.max_correction"),
 ])
 def test_bad_localization_settings_are_refused_naming_the_key(overrides, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):

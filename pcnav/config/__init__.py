@@ -26,6 +26,7 @@ from pcnav.config.loading import (
 )
 from pcnav.config.rules import broken_rules, footprint_of
 from pcnav.config.schema import (
+    STEP_SLACK,
     DetoursConfig,
     LearningConfig,
     PlaceCellConfig,
@@ -40,8 +41,9 @@ from pcnav.config.schema import (
 )
 from pcnav.config.strategies import STRATEGIES, Strategy
 
-__all__ = ["RULES", "STRATEGIES", "STUDY_SECTIONS", "Config", "DetoursConfig", "LearningConfig",
-           "PlaceCellConfig", "ProtocolConfig", "ReplayConfig", "ReplayStrategy", "RobotConfig",
-           "ScanMatchConfig", "ScannerConfig", "Strategy", "WorldConfig", "broken_rules",
-           "check_rules", "footprint_of", "from_dict", "load_config", "param", "parse_override",
-           "register_rules", "section_from_dict", "study_section"]
+__all__ = ["RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECTIONS", "Config", "DetoursConfig",
+           "LearningConfig", "PlaceCellConfig", "ProtocolConfig", "ReplayConfig",
+           "ReplayStrategy", "RobotConfig", "ScanMatchConfig", "ScannerConfig",
+           "Strategy", "WorldConfig", "broken_rules", "check_rules", "footprint_of",
+           "from_dict", "load_config", "param", "parse_override", "register_rules",
+           "section_from_dict", "study_section"]

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 
 from pcnav.bundled import urdf_dimensions
 from pcnav.config.loading import Config, register_rules
-from pcnav.config.schema import RobotConfig
+from pcnav.config.schema import STEP_SLACK, RobotConfig
 from pcnav.config.strategies import STRATEGIES
 from pcnav.geometry import Footprint
 
@@ -113,6 +113,12 @@ def _scanner_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
     if match.prior_position <= 0.0 or match.prior_heading <= 0.0:
         yield (("scan_match.prior_position", "scan_match.prior_heading"), "the prior's stds "
                "must be > 0 (a std of 0 would ignore the scan)")
+    reach = (STEP_SLACK - 1.0) * cfg.robot.step
+    if match.max_correction > reach + 1e-12:
+        yield (("scan_match.max_correction", "robot.step"), "a believed step may exceed a "
+               f"step by {STEP_SLACK - 1.0:g} steps at most (the path matrix's reach): "
+               f"scan_match.max_correction must be <= {reach:g} m, not "
+               f"{match.max_correction:g}")
 
 
 def _mask_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:

@@ -14,6 +14,11 @@ from typing import Any, Literal
 
 from pcnav.config.strategies import STRATEGIES, STRATEGIES_DOC
 
+STEP_SLACK = 1.5
+"""The longest step between two updates of a trial's path matrix, in robot steps (a
+dynamic move may overshoot its step, a localizer's correction lengthen it): a fixed
+constant, which scan_match.max_correction must respect."""
+
 
 def param(default: Any, doc: str, *, min: float | None = None, max: float | None = None):
     """A config field with its documentation and (optional) inclusive bounds."""
@@ -225,20 +230,27 @@ class ScanMatchConfig:
         0.05, "a scan point farther than this from every mapped wall is an outlier (m); the "
               "first iterations allow four times as much", min=0.0)
     min_inlier_share: float = param(
-        0.5, "gate: a match is accepted only if this share of the returns are inliers",
+        0.7, "gate: a match is accepted only if this share of the returns are inliers",
         min=0.0, max=1.0)
     max_residual: float = param(
         0.03, "gate: a match is accepted only if its inliers' RMS distance to the map is at "
               "most this (m)", min=0.0)
+    heading_search: float = param(
+        30.0, "a match the gate refuses is tried again from the predicted heading turned by "
+              "+-10, +-20, ... degrees up to this (an in-place turn can slip by tens of "
+              "degrees); the best accepted one is taken (0: no retries)", min=0.0, max=180.0)
     max_correction: float = param(
-        0.15, "gate: a match that moves the pose farther than this from the odometric "
-              "prediction is refused (m)", min=0.0)
+        0.04, "an accepted match moves the believed position at most this far per action "
+              "(m); a larger correction is spread over the next actions, so a believed step "
+              "stays within the path matrix's reach (step x 1.5)", min=0.0)
     prior_position: float = param(
         0.02, "std of the odometric prediction's position (m): weighs the prior against the "
               "scan, so a corridor that fixes one direction only keeps odometry along it",
         min=0.0)
-    prior_heading: float = param(0.05, "std of the odometric prediction's heading (rad)",
-                                 min=0.0)
+    prior_heading: float = param(
+        0.2, "std of the odometric prediction's heading (rad): an in-place turn slips by "
+             "degrees (~6 at 5 % wheel slip), which the scan, not the prior, should fix",
+        min=0.0)
 
 
 @dataclass(frozen=True)

@@ -43,9 +43,6 @@ from pcnav.geometry import crosses_any_wall, segment_distances
 RULES = ("paper", "johnson-redish")
 """Path-matrix learning rules: the paper's Eq. 10 and Johnson & Redish's original."""
 
-STEP_SLACK = 1.5
-"""The longest step between two updates of a trial's path matrix, in robot steps (a
-dynamic move may overshoot its step)."""
 
 
 def too_long_step(key: int, n_cells: int, max_step: float) -> ValueError:

@@ -31,10 +31,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pcnav.config import STRATEGIES, Config, ReplayConfig, footprint_of
+from pcnav.config import STEP_SLACK, STRATEGIES, Config, ReplayConfig, footprint_of
 from pcnav.core.actor_critic import ActorCritic
 from pcnav.core.experience import ExperienceBuffer, experience_replay
-from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
+from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import ReplayStats, replay, replay_tables, transition_step

@@ -10,8 +10,10 @@ body-frame ranges, the odometric prediction and the map (the world file's walls,
 the scene's), and nothing else, so no decision of the robot reads the true pose.
 
 A match is gated on its quality: the share of returns lying within
-``inlier_distance`` of a mapped wall, their RMS distance, and how far it moves the pose
-from the prediction. A refused match keeps the prediction, and is counted.
+``inlier_distance`` of a mapped wall and their RMS distance. A refused match is tried
+again from turned headings (an in-place turn can slip by tens of degrees); if none is
+accepted the prediction is kept, and the refusal counted. An accepted correction moves
+the believed position at most ``max_correction`` per action.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from pcnav.sim.scan_match import COARSE, EdgeGrid, Match
 from pcnav.sim.scene import WALL_GROUP, BulletClient
 from pcnav.sim.world import World
 
+HEADING_STEP = 10.0
+"""The retries of a refused match turn the predicted heading in steps of this (degrees)."""
 MIN_SCAN_STD = 0.002
 """The scan's std in the prior's weight is at least this (m): a noiseless scanner does
 not make the prior weightless."""
@@ -117,24 +121,46 @@ class ScanMatcher:
 
     def estimate(self, ranges: np.ndarray, prior: np.ndarray) -> Match:
         """Match a scan (beams,) of ranges (m, NaN: no return) from the odometric
-        prediction ``prior`` (3,) x, y, heading; a refused match keeps the prior."""
+        prediction ``prior`` (3,) x, y, heading. A match the gate refuses is tried again
+        from headings turned by +-HEADING_STEP, ... up to ``heading_search``; the accepted
+        one with the most inliers is taken, its position at most ``max_correction`` from
+        the prior. With none accepted, the prior is kept (the match returned is the first
+        one, refused)."""
         cfg, valid = self.cfg, np.isfinite(ranges)
         points = self.mount + ranges[valid, None] * self.directions[valid]
         prior = np.asarray(prior, dtype=float)
         if len(points) == 0:
             self.rejected += 1
             return Match(prior, 0.0, math.inf, False)
+        first = best = self._match(points, prior)
+        turns = np.radians(np.arange(HEADING_STEP, cfg.heading_search + 1e-9, HEADING_STEP))
+        for turn in (sign * t for t in turns for sign in (1.0, -1.0)):
+            if best.accepted:
+                break
+            match = self._match(points, prior + np.array([0.0, 0.0, turn]))
+            if match.accepted and (not best.accepted or match.inlier_share > best.inlier_share):
+                best = match
+        if not best.accepted:
+            self.rejected += 1
+            return Match(prior, first.inlier_share, first.residual, False)
+        self.accepted += 1
+        shift = best.pose[:2] - prior[:2]
+        distance = math.hypot(*shift)
+        if distance <= cfg.max_correction:
+            return best
+        xy = prior[:2] + shift * (cfg.max_correction / distance)
+        return Match(np.array([xy[0], xy[1], best.pose[2]]), best.inlier_share, best.residual,
+                     True)
+
+    def _match(self, points: np.ndarray, start: np.ndarray) -> Match:
+        """One gated match of body-frame ``points`` (N, 2) from the pose ``start``."""
+        cfg = self.cfg
         pose, inliers, residual = self.map.match(
-            points, prior, iterations=cfg.iterations, inlier_distance=cfg.inlier_distance,
+            points, start, iterations=cfg.iterations, inlier_distance=cfg.inlier_distance,
             prior_weight_xy=self.prior_weight_xy, prior_weight_heading=self.prior_weight_heading)
         share = inliers / len(points)
-        accepted = (share >= cfg.min_inlier_share and residual <= cfg.max_residual
-                    and math.dist(pose[:2], prior[:2]) <= cfg.max_correction)
-        if accepted:
-            self.accepted += 1
-            return Match(pose, share, residual, True)
-        self.rejected += 1
-        return Match(prior, share, residual, False)
+        return Match(pose, share, residual,
+                     share >= cfg.min_inlier_share and residual <= cfg.max_residual)
 
 
 def check_scanner_range(world: World, scanner: ScannerConfig, source: str = "",

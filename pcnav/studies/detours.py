@@ -20,8 +20,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from pcnav.bundled import world_file
-from pcnav.config import Config, footprint_of
-from pcnav.core.path_matrix import STEP_SLACK, PathMatrix
+from pcnav.config import STEP_SLACK, Config, footprint_of
+from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError
 from pcnav.experiment.folder import output_folder
