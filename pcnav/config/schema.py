@@ -48,8 +48,9 @@ class WorldConfig:
                                   min=0.0, max=1e6)
     planner_nodes: int = param(
         1_500_000, "the planner (A* for the optimal actions) gives up on a start after "
-        "expanding this many lattice nodes (at most ~200 bytes each: 300 MB; a 300-move "
-        "way through a 9 x 9 m maze expands ~330,000)", min=1)
+        "expanding this many lattice nodes (~100 bytes per node stored, some 1.6 stored per "
+        "node expanded, in arrays grown by doubling: under 500 MB at this limit; the 9 x 9 m "
+        "maze of benchmarks/planner.py peaks at 50 MB)", min=1)
 
 
 @dataclass(frozen=True)
