@@ -9,7 +9,8 @@ spends whatever else the machine runs (on an idle machine, the wall time).
 Each dynamic figure comes with the odometry's drift (mm) after its 1,000 actions: a
 faster robot that loses its odometry is not faster. ``dynamic_localized`` is the dynamic
 robot with localization = 'scan_match' (a 180-beam scan and a match per action), at the
-same settings, and ``localized_ratio`` its actions/s over ``dynamic``'s (target >= 0.6).
+same settings, and ``localized_ratio`` its actions/s over the plain dynamic robot's
+(target >= 0.6): the median of three pairs of 500 actions, each pair run back to back.
 ``dynamic_previous_physics`` runs the dynamic robot with the physics settings pcnav had
 before (240 Hz, Bullet's sequential-impulse solver at 30 iterations, Bullet's contact
 breaking threshold, turns at 8 rad/s and 60 rad/s^2); ``--levers`` also runs it with
@@ -84,13 +85,17 @@ def main() -> None:
                                                            world),
     }
     for name, robot in [("dynamic", dynamic()),
-                        ("dynamic_localized", dynamic(localization="scan_match")),
                         ("dynamic_previous_physics", dynamic(**PREVIOUS_PHYSICS))]:
         rate, drift = run_actions(robot, 1000, world)
         result[f"{name}_actions_per_s"] = rate
         result[f"{name}_drift_mm"] = drift  # odometry vs true position after the 1,000
-    result["localized_ratio"] = (result["dynamic_localized_actions_per_s"]
-                                 / result["dynamic_actions_per_s"])
+    # Localized against plain, alternating, three times: the median ratio of the pairs.
+    pairs = [(run_actions(dynamic(localization="scan_match"), 500, world),
+              run_actions(dynamic(), 500, world)) for _ in range(3)]
+    ratios = sorted(localized[0] / plain[0] for localized, plain in pairs)
+    result["dynamic_localized_actions_per_s"] = float(np.median([p[0][0] for p in pairs]))
+    result["dynamic_localized_drift_mm"] = float(np.median([p[0][1] for p in pairs]))
+    result["localized_ratio"] = ratios[1]
     if args.levers:
         for name, overrides in LEVERS.items():
             result[f"dynamic_without_{name}_actions_per_s"] = actions_per_second(
