@@ -128,6 +128,39 @@ def test_plot_trajectory_writes_the_format_of_its_extension(results, tmp_path, c
         f"trajectory: {out} (tiny RB=1e3 trial 1, episodes 2, 4)"
 
 
+def test_plot_trajectory_format_dpi_and_a_legend_inside_one_panel(results, tmp_path, capsys):
+    from PIL import Image
+
+    base = ["plot", "trajectory", str(results), "--budget", "1e3", "--trial", "1"]
+    assert main([*base, "--episode", "3", "--format", "pdf", "--out", str(tmp_path / "a")]) == 0
+    assert (tmp_path / "a.pdf").read_bytes().startswith(b"%PDF")
+    assert capsys.readouterr().out.strip() == \
+        f"trajectory: {tmp_path / 'a.pdf'} (tiny RB=1e3 trial 1, episode 3)"
+    sizes = []
+    for dpi in ("60", "120"):
+        out = tmp_path / f"d{dpi}.png"
+        assert main([*base, "--episode", "3", "--dpi", dpi, "--out", str(out)]) == 0
+        sizes.append(Image.open(out).size)
+    assert sizes[1][0] == pytest.approx(2 * sizes[0][0], abs=2)
+    # One panel: the legend wraps into the figure's width instead of running off both edges.
+    from pcnav.experiment.results import open_stored_trial
+    from pcnav.report.trajectories import plot_episode_grid
+
+    stored = open_stored_trial(results, 1, budget=1000)
+    try:
+        fig = plot_episode_grid(stored.world, [stored.result.episodes[:1]],
+                                stored.session.optimal_paths(stored.world_path))
+    finally:
+        stored.session.close()
+    fig.canvas.draw()
+    box = fig.legends[0].get_window_extent()
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width
+    assert main([*base, "--format", "svg", "--out", str(tmp_path / "b.png")]) == 2
+    assert "a .png file, but --format svg" in capsys.readouterr().err
+    assert main([*base, "--dpi", "5", "--out", str(tmp_path / "c.png")]) == 2
+    assert not list(tmp_path.glob("[bc].*"))
+
+
 @pytest.mark.parametrize("flags, message", [
     (["--trial", "1", "--out", "t.gif"], "--out t.gif: must end in .png, .svg, .pdf"),
     (["--trial", "1", "--out", "t.png"], "the results hold 2 budgets (0, 1000): choose one "

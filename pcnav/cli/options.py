@@ -33,6 +33,40 @@ def integer(flag: str, text: str) -> int:
         raise PcnavError(f"{flag} {text!r}: not an integer") from None
 
 
+FIGURE_FORMATS = ("png", "svg", "pdf")
+"""The formats of every figure command's ``--out`` (``--format``)."""
+
+
+def add_figure_options(parser: argparse.ArgumentParser, default_dpi: int = 150) -> None:
+    """``--format`` and ``--dpi`` of a command that writes one figure to ``--out``."""
+    parser.add_argument("--format", choices=FIGURE_FORMATS,
+                        help="figure format (default: --out's extension); --out gets its extension "
+                             "when it ends in none of these")
+    parser.add_argument("--dpi", metavar="N", default=str(default_dpi),
+                        help=f"resolution in dots per inch, 30-1200 (default {default_dpi}); "
+                             "pdf and svg keep their lines and text vector")
+
+
+def figure_output(args: argparse.Namespace) -> tuple[Path, str, int]:
+    """A figure command's file, format and dpi, from ``--out``, ``--format``, ``--dpi``."""
+    out = Path(args.out)
+    suffix = out.suffix.lower().lstrip(".")
+    fmt = args.format or suffix
+    if suffix in FIGURE_FORMATS and suffix != fmt:
+        raise PcnavError(f"--out {out}: a .{suffix} file, but --format {fmt}")
+    if fmt not in FIGURE_FORMATS:
+        raise PcnavError(f"--out {out}: must end in "
+                         + ", ".join("." + f for f in FIGURE_FORMATS))
+    if suffix != fmt:
+        out = out.with_name(f"{out.name}.{fmt}")
+    dpi = integer("--dpi", args.dpi)
+    if not 30 <= dpi <= 1200:
+        raise PcnavError(f"--dpi {dpi}: must be 30-1200")
+    if not out.resolve().parent.is_dir():
+        raise PcnavError(f"--out {out}: no such folder {out.resolve().parent}")
+    return out, fmt, dpi
+
+
 def number(flag: str, text: str) -> float:
     """A numeric flag's value."""
     try:

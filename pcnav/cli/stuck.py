@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import described, integer, parse_budget
-from pcnav.errors import PcnavError
+from pcnav.cli.options import add_figure_options, described, figure_output, integer, parse_budget
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -24,25 +23,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--budget", required=True, metavar="B", help="replay budget, e.g. 16e6")
     parser.add_argument("--trial", required=True, help="trial index (0-based, as stored)")
     parser.add_argument("--episode", required=True, help="the capped episode (1-4)")
-    parser.add_argument("--out", required=True, metavar="FILE.png", help="PNG file to write")
+    parser.add_argument("--out", required=True, metavar="FILE",
+                        help="figure to write: .png, .svg or .pdf (or see --format)")
+    add_figure_options(parser)
     parser.set_defaults(func=stuck)
 
 
 def stuck(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from pcnav.report.plots import save_figure
     from pcnav.studies.stuck import load_stuck_case, oscillation, stuck_figure
 
-    out = Path(args.out)
-    if out.suffix.lower() != ".png":
-        raise PcnavError(f"--out {out}: must be a .png file")
-    if not out.resolve().parent.is_dir():
-        raise PcnavError(f"--out {out}: no such folder {out.resolve().parent}")
+    out, fmt, dpi = figure_output(args)
     case = load_stuck_case(args.folder, args.world, parse_budget(args.budget),
                            integer("--trial", args.trial), integer("--episode", args.episode))
     fig, _ = stuck_figure(case)
-    save_figure(fig, out)
+    save_figure(fig, out, dpi=dpi, fmt=fmt)
     points, counts = oscillation(case.start.record["true_xy"])
     where = ", ".join(f"({x:.3f}, {y:.3f}) m x{c}"
                       for (x, y), c in zip(points[:2], counts[:2], strict=True))

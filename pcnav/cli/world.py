@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from pcnav.bundled import world_file
-from pcnav.cli.options import described
+from pcnav.cli.options import add_figure_options, described, figure_output
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import PcnavError
 from pcnav.files import atomic_path, temporary_name
@@ -91,7 +91,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             p.add_argument("--json", action="store_true", help="print one JSON object")
             p.set_defaults(func=check)
         else:
-            p.add_argument("--out", required=True, help="PNG file to write")
+            p.add_argument("--out", required=True,
+                           help="figure to write: .png, .svg or .pdf (or see --format)")
+            add_figure_options(p)
             p.add_argument("--cells", action="store_true",
                            help="draw the place cells (the world's CSV, else the uniform grid)")
             p.set_defaults(func=plot)
@@ -291,11 +293,7 @@ def plot(args: argparse.Namespace) -> int:
     from pcnav.sim.planner import optimal_path
     from pcnav.sim.world import load_world
 
-    out = Path(args.out)
-    if out.suffix.lower() != ".png":
-        raise PcnavError(f"--out {out}: expected a .png file")
-    if not out.resolve().parent.is_dir():
-        raise PcnavError(f"--out {out}: no such folder {out.parent}")
+    out, fmt, dpi = figure_output(args)
     footprint, step = _robot(args)
     world = load_world(world_file(args.file), defaults=WorldConfig(), footprint=footprint,
                        step=step)
@@ -307,7 +305,7 @@ def plot(args: argparse.Namespace) -> int:
         cells = PlaceCells.for_world(PlaceCellConfig(), world).centres
     fig, ax = plot_world(world, paths=paths, cells=cells)
     ax.set_title(f"{world.name}: optimal paths ({args.robot} robot)")
-    save_figure(fig, out)
+    save_figure(fig, out, dpi=dpi, fmt=fmt)
     print(f"{out}: {world.name}, {args.robot} robot, minimum actions "
           + ", ".join(str(len(p) - 1) for p in paths))
     return 0

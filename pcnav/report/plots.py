@@ -92,7 +92,7 @@ def plot_world(world, *, fig: Figure | None = None, ax: Any = None,
     return fig, ax
 
 
-def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> None:
-    """Write ``fig`` to ``path`` (format from the suffix) atomically."""
+def save_figure(fig: Figure, path: str | Path, dpi: int = 150, fmt: str | None = None) -> None:
+    """Write ``fig`` to ``path`` atomically, in format ``fmt`` (default: from the suffix)."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
+        fig.savefig(tmp, dpi=dpi, format=fmt or Path(path).suffix.lstrip(".").lower() or None)

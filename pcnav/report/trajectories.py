@@ -29,6 +29,8 @@ TIME_CMAP = ListedColormap(colormaps["viridis"](np.linspace(0.0, 0.85, 256)), "t
 """viridis without its last yellows, which vanish on the gold goal region."""
 PANEL_SIZE = (3.3, 4.3)
 """Inches per panel (the arena is 2.2 x 3.0 m)."""
+LEGEND_COLUMN = 1.9
+"""Inches of figure width per column of a trajectory figure's legend."""
 
 
 def plot_episode(world, episode: Episode, optimal: np.ndarray | None = None, *, ax: Any,
@@ -100,8 +102,11 @@ def plot_episode_grid(world, rows: Sequence[Sequence[Episode]], optimal: Sequenc
     if odometry:
         handles.insert(1, Line2D([], [], color="tab:red", linestyle=":",
                                  label="believed position (odometry, as localized)"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8,
-               frameon=False)
+    # As many legend columns as the figure's width holds (~1.9 in each, the longest label's),
+    # so a figure of one or two panels wraps its legend instead of clipping it at both edges.
+    width = fig.get_size_inches()[0]
+    fig.legend(handles=handles, loc="outside lower center", fontsize=8, frameon=False,
+               ncols=max(1, min(len(handles), int(width // LEGEND_COLUMN))))
     if title:
         fig.suptitle(title)
     return fig
