@@ -117,7 +117,7 @@ def test_hand_computed_minimum_actions_through_a_serpentine():
 def test_the_compiled_mask_is_the_simulators_rule():
     w = generate_world(20, 3)
     rng = np.random.default_rng(0)
-    points = rng.uniform((-1.1, -1.5), (1.1, 1.5), size=(300, 2))
+    points = rng.uniform((-2.1, -2.5), (2.1, 2.5), size=(600, 2))  # some outside the arena
     for fp in (POINT, BODY):
         lattice = Lattice(w, fp, 0.08)
         expected = [action_mask(free_distances(p, w.edges(), fp, 0.08 + fp.clearance + 1.0),

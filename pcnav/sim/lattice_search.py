@@ -41,11 +41,13 @@ def mask_bits(x, y, rays, edges, cell_start, cell_list, grid, limits):
     rays (8R, 5): per ray, heading-major, its origin's offset from the robot (2), its
     unit direction (2) and its setback (m); edges (E, 4); cell_start, cell_list: CSR
     lists of the edges near each index cell; grid: (cx0, cy0, nx, ny), the index cells'
-    first indices and counts; limits: (cell side, max_range, step + clearance + tolerance).
+    first indices and counts (two beyond every edge's cell each way); limits: (cell side,
+    max_range, step + clearance + tolerance).
     """
     reach, max_range, limit = limits[0], limits[1], limits[2]
-    cx = min(max(math.floor(x / reach) - grid[0], 0), grid[2] - 1)
-    cy = min(max(math.floor(y / reach) - grid[1], 0), grid[3] - 1)
+    cx, cy = math.floor(x / reach) - grid[0], math.floor(y / reach) - grid[1]
+    if not (0 <= cx < grid[2] and 0 <= cy < grid[3]):
+        return 255  # beyond the index, farther than reach from every edge: all free
     c = cx * grid[3] + cy
     per_heading = rays.shape[0] // 8
     bits = 0

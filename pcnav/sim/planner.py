@@ -94,9 +94,10 @@ class Lattice:
         # its origin, at most ``reach`` from the robot: each index cell (a square of side
         # reach) lists the edges within reach of any of its points.
         reach = self.step + footprint.clearance + footprint.radius + 1e-6
-        x0, x1, y0, y1 = world.arena
-        cx = np.arange(math.floor(x0 / reach) - 1, math.floor(x1 / reach) + 2)
-        cy = np.arange(math.floor(y0 / reach) - 1, math.floor(y1 / reach) + 2)
+        # Two cells beyond those of the edges' own extent, no cell lists an edge.
+        (x0, y0), (x1, y1) = edges.reshape(-1, 2).min(axis=0), edges.reshape(-1, 2).max(axis=0)
+        cx = np.arange(math.floor(x0 / reach) - 2, math.floor(x1 / reach) + 3)
+        cy = np.arange(math.floor(y0 / reach) - 2, math.floor(y1 / reach) + 3)
         lo = np.stack(np.meshgrid(cx, cy, indexing="ij"), axis=-1).reshape(-1, 1, 2) * reach - reach
         near = ((np.maximum(edges[:, :2], edges[:, 2:]) >= lo)
                 & (np.minimum(edges[:, :2], edges[:, 2:]) <= lo + 3 * reach)).all(axis=2)
