@@ -76,6 +76,8 @@ def test_bad_requests_are_world_errors():
         rooms(1, scale=0)
     with pytest.raises(WorldError, match="--seed must be >= 0"):
         serpentine(-1)
+    with pytest.raises(WorldError, match="320 walls: a world file holds at most 250"):
+        large(1, scale=4)
 
 
 def test_the_command_writes_a_recipe(tmp_path, capsys):

@@ -18,7 +18,7 @@ import numpy as np
 from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
 from pcnav.geometry import Footprint
-from pcnav.sim.world import BODY, World, validate
+from pcnav.sim.world import BODY, MAX_WALLS, World, validate
 from pcnav.sim.worldgen import _draw_points, generate_world
 
 MAX_LAYOUTS = 50
@@ -156,12 +156,15 @@ def u_trap(seed: int, scale: float = 1.0, footprint: Footprint | None = None) ->
 def large(seed: int, scale: float = 2.0, walls: int | None = None,
           footprint: Footprint | None = None) -> World:
     """``walls`` random walls 0.25-0.8 m long (None: 20 per paper arena of area, 80 at
-    scale 2, 320 at scale 4), four random starts and a random goal 1 m x scale apart
-    (pcnav.sim.worldgen.generate_world, validated by the geodesic planner)."""
+    scale 2, 180 at scale 3; at most MAX_WALLS, what a world file holds), four random
+    starts and a random goal 1 m x scale apart (pcnav.sim.worldgen.generate_world,
+    validated by the geodesic planner)."""
     cfg = _arena(scale)
     if seed < 0:
         raise WorldError(f"--seed must be >= 0, not {seed}")
     walls = round(20 * scale ** 2) if walls is None else walls
+    if walls > MAX_WALLS:
+        raise WorldError(f"{walls} walls: a world file holds at most {MAX_WALLS} (--walls)")
     return generate_world(walls, seed, cfg=cfg, footprint=footprint,
                           name=f"large{walls}-seed{seed}", wall_length=(0.25, 0.8),
                           random_starts=4, random_goal=True, min_distance=scale,
