@@ -1,10 +1,10 @@
 """Place cells (docs/model.md section 2): layouts, activations, the centre table."""
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from authors_format import REFERENCE, needs_reference
 
 from pcnav.config import PlaceCellConfig, WorldConfig
 from pcnav.core.place_cells import PlaceCellError, PlaceCells, uncovered_spot, uniform_shape
@@ -12,7 +12,6 @@ from pcnav.errors import PcnavError
 from pcnav.sim.world import World
 
 ARENA = WorldConfig().arena
-SCS = Path(__file__).resolve().parents[2] / "shared/reference/scs"
 
 
 @pytest.fixture(scope="module")
@@ -120,9 +119,19 @@ def test_missing_csv_and_bad_alpha(tmp_path):
         PlaceCells.uniform(PlaceCellConfig(alpha=0.0), ARENA)
 
 
-@pytest.mark.skipif(not (SCS / "u16_20.csv").exists(), reason="../shared/reference/scs not present")
+def test_the_uniform_grid_written_as_a_csv_loads_as_itself(uniform, tmp_path):
+    path = tmp_path / "grid.csv"
+    rows = zip(uniform.centres, uniform.radii, strict=True)
+    path.write_text("x,y,r\n" + "".join(f"{float(x)!r},{float(y)!r},{float(r)!r}\n"
+                                        for (x, y), r in rows))
+    cells = PlaceCells.from_csv(path, 0.001)
+    np.testing.assert_array_equal(cells.centres, uniform.centres)
+    np.testing.assert_array_equal(cells.radii, uniform.radii)
+
+
+@needs_reference
 def test_authors_layout_is_the_uniform_grid(uniform):
-    cells = PlaceCells.from_csv(SCS / "u16_20.csv", 0.001)
+    cells = PlaceCells.from_csv(REFERENCE / "u16_20.csv", 0.001)
     np.testing.assert_allclose(cells.centres, uniform.centres, atol=1e-12)
     np.testing.assert_allclose(cells.radii, uniform.radii)
 

@@ -1,10 +1,12 @@
 """The planner: minimum actions (A*) under the simulator's mask, and the Euclidean bound."""
 
+import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from authors_format import REFERENCE, needs_reference, shipped_as_xml
 
 from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
@@ -16,7 +18,6 @@ from pcnav.sim.visibility import OCTILE_MAX, euclidean_shortest, inflated_walls,
 from pcnav.sim.world import World, load_world
 from pcnav.sim.worldgen import generate_world
 
-REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
 POINT = footprint_of(RobotConfig(shape="point"))
 BODY = footprint_of(RobotConfig(shape="body"))
 ARENA = (-1.1, 1.1, -1.5, 1.5)
@@ -212,10 +213,22 @@ def test_euclidean_is_a_lower_bound_on_the_lattice_path(seed):
             assert euclidean_shortest(w, s, fp) <= min_actions(w, s, fp) * 0.08 + 1e-9
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
+@pytest.mark.parametrize("maze", ["M000", "M104", "M204"])
+@pytest.mark.parametrize("thickness", [0.0, 0.01])
+def test_minimum_actions_of_a_maze_in_the_authors_xml_are_its_tomls(tmp_path, maze, thickness):
+    cfg = WorldConfig(wall_thickness=thickness)
+    xml = load_world(shipped_as_xml(tmp_path, maze), defaults=cfg, footprint=POINT)
+    toml = load_world(Path(__file__).resolve().parents[1] / f"worlds/{maze}.toml",
+                      footprint=POINT)
+    toml = dataclasses.replace(toml, wall_thickness=thickness)
+    assert [min_actions(xml, s, POINT) for s in xml.starts] == \
+        [min_actions(toml, s, POINT) for s in toml.starts]
+
+
+@needs_reference
 @pytest.mark.parametrize("maze", ["open", "M104", "M204", "M100", "M200"])
 @pytest.mark.parametrize("thickness", [0.0, 0.01])
 def test_the_authors_minimum_actions(maze, thickness):
-    w = load_world(REF / f"{maze}.xml", defaults=WorldConfig(wall_thickness=thickness),
+    w = load_world(REFERENCE / f"{maze}.xml", defaults=WorldConfig(wall_thickness=thickness),
                    footprint=POINT)
     assert [min_actions(w, s, POINT) for s in w.starts] == [32, 37, 23, 13]

@@ -4,13 +4,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from authors_format import REFERENCE, needs_reference, shipped_as_xml
 
 from pcnav.config import RobotConfig, WorldConfig, footprint_of
 from pcnav.errors import WorldError
 from pcnav.geometry import wall_distances
 from pcnav.sim.world import World, load_world, save_world, to_toml
 
-REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
 POINT = footprint_of(RobotConfig(shape="point"))
 
 TOML = """name = "tiny"
@@ -135,11 +135,24 @@ def test_body_clearance_is_stricter_than_the_point_robot(tmp_path):
         load_world(write(tmp_path, text))
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
+@pytest.mark.parametrize("maze", ["M000", "M104", "M204"])
+@pytest.mark.parametrize("shape", ["point", "body"])
+def test_mazes_in_the_authors_xml_load_for_both_robots_as_their_toml(tmp_path, maze, shape):
+    footprint = footprint_of(RobotConfig(shape=shape))
+    w = load_world(shipped_as_xml(tmp_path, maze), footprint=footprint)
+    toml = load_world(Path(__file__).resolve().parents[1] / f"worlds/{maze}.toml",
+                      footprint=footprint)
+    assert w.name == maze and w.arena == toml.arena
+    for field in ("walls", "starts", "goal"):
+        np.testing.assert_array_equal(getattr(w, field), getattr(toml, field))
+    assert len(w.walls) == {"M000": 0, "M104": 10}.get(maze, 20)
+
+
+@needs_reference
 @pytest.mark.parametrize("maze", ["open", "M104", "M204", "M100", "M200"])
 @pytest.mark.parametrize("shape", ["point", "body"])
 def test_the_authors_mazes_load_for_both_robots(maze, shape):
-    w = load_world(REF / f"{maze}.xml", footprint=footprint_of(RobotConfig(shape=shape)))
+    w = load_world(REFERENCE / f"{maze}.xml", footprint=footprint_of(RobotConfig(shape=shape)))
     assert w.arena == (-1.1, 1.1, -1.5, 1.5) and len(w.starts) == 4
     assert len(w.walls) == {"open": 0, "M104": 10, "M100": 10}.get(maze, 20)
 

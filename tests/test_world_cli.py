@@ -6,10 +6,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from authors_format import REFERENCE, needs_reference, shipped_as_xml
 
 from pcnav.cli.main import main
-
-REF = Path(__file__).resolve().parents[2] / "shared/reference/scs"
 
 
 def test_generate_is_deterministic_and_check_reads_it(tmp_path, capsys):
@@ -79,10 +78,21 @@ def test_plot_world_composes_on_given_axes():
     assert (f2, a2) == (fig, ax) and a2.get_xlim()[0] < -1.1
 
 
-@pytest.mark.skipif(not REF.is_dir(), reason="../shared/reference/scs not present")
+@pytest.mark.parametrize("maze", ["M000", "M104", "M204"])
+def test_check_reads_the_authors_xml_as_the_same_worlds_toml(tmp_path, maze, capsys):
+    toml = Path(__file__).resolve().parents[1] / f"worlds/{maze}.toml"
+    answers = []
+    for world in (shipped_as_xml(tmp_path, maze), toml):
+        assert main(["world", "check", str(world), "--robot", "point", "--json"]) == 0
+        answers.append(json.loads(capsys.readouterr().out)["starts"])
+    assert answers[0] == answers[1] and answers[0][0]["xy"] == [1.0, -1.4]
+
+
+@needs_reference
 @pytest.mark.parametrize("maze", ["open", "M104", "M204"])
 def test_check_reproduces_the_authors_numbers(maze, capsys):
-    assert main(["world", "check", str(REF / f"{maze}.xml"), "--robot", "point", "--json"]) == 0
+    assert main(["world", "check", str(REFERENCE / f"{maze}.xml"), "--robot", "point",
+                 "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [s["min_actions"] for s in out["starts"]] == [32, 37, 23, 13]
     assert out["starts"][0]["xy"] == [1.0, -1.4]
