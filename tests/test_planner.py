@@ -130,7 +130,7 @@ def test_the_heuristic_is_a_lower_bound_tighter_than_the_straight_line():
     w = world(walls=[[-0.6, 0.0, 1.1, 0.0], [-1.1, 0.6, 0.6, 0.6]])
     for fp in (POINT, BODY):
         data, mode, _ = planner._heuristic(w, fp, w.starts[0], "geodesic")
-        bound = (geodesic(*w.starts[0], *data) - OCTILE_MAX * 0.1) / 0.08
+        bound = (geodesic(*w.starts[0], np.inf, *data) - OCTILE_MAX * 0.1) / 0.08
         assert mode == 1
         assert octile(w.goal - w.starts[0]) / 0.08 + 10 < bound <= min_actions(w, w.starts[0], fp)
 

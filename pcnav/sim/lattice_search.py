@@ -119,14 +119,17 @@ def _blocked(ax, ay, bx, by, verts, vstart, normals, offsets, boxes):
 
 
 @numba.njit(cache=True)
-def geodesic(x, y, goal, corners, around, to_goal, verts, vstart, normals, offsets, boxes):
+def geodesic(x, y, bound, goal, corners, around, to_goal, verts, vstart, normals, offsets,
+             boxes):
     """Octile length (m) of the shortest path from (x, y) to the goal around the grown
     walls: straight, or straight to a visible corner tangent there and on by the
-    corners' shortest paths ``to_goal`` (inf: none)."""
+    corners' shortest paths ``to_goal``; inf if there is none no longer than ``bound``
+    (m; a parent's length plus its move bounds its child's, so few corners are sorted)."""
     if not _blocked(x, y, goal[0], goal[1], verts, vstart, normals, offsets, boxes):
         return octile(goal[0] - x, goal[1] - y)
     n = len(corners)
-    keys = np.full(n, np.inf)
+    keys, which = np.empty(n), np.empty(n, dtype=np.int64)
+    m = 0
     for c in range(n):
         if not np.isfinite(to_goal[c]):
             continue
@@ -134,29 +137,33 @@ def geodesic(x, y, goal, corners, around, to_goal, verts, vstart, normals, offse
         dx, dy = x - ux, y - uy
         s0 = dx * (around[c, 0, 1] - uy) - dy * (around[c, 0, 0] - ux)
         s1 = dx * (around[c, 1, 1] - uy) - dy * (around[c, 1, 0] - ux)
-        if s0 * s1 >= -1e-18:  # tangent at the corner
-            keys[c] = octile(dx, dy) + to_goal[c]
-    for c in np.argsort(keys):
-        if not np.isfinite(keys[c]):
-            break
+        key = octile(dx, dy) + to_goal[c]
+        if s0 * s1 >= -1e-18 and key <= bound:  # tangent at the corner, short enough
+            keys[m], which[m] = key, c
+            m += 1
+    for k in np.argsort(keys[:m]):
+        c = which[k]
         if not _blocked(x, y, corners[c, 0], corners[c, 1], verts, vstart, normals, offsets,
                         boxes):
-            return keys[c]
+            return keys[k]
     return np.inf
 
 
 @numba.njit(cache=True)
-def moves_to_goal(x, y, heuristic, params):
-    """Lower bound on the actions from (x, y) into the goal region: the octile geodesic
-    (params[4] = 1; where it finds no way, or with params[4] = 0, the straight octile
-    distance) less params[5], over params[6] (m per action), rounded up."""
+def moves_to_goal(x, y, bound, heuristic, params):
+    """(h, G): a lower bound h on the actions from (x, y) into the goal region, and the
+    octile geodesic G (m) it comes from (params[4] = 1; ``bound`` as in
+    :func:`geodesic`, inf: none) or inf (params[4] = 0, or no way round the grown walls):
+    then h comes from the straight octile distance. The distance less params[5], over
+    params[6] (m per action), rounded up."""
     goal = heuristic[0]
-    bound = octile(goal[0] - x, goal[1] - y)
+    d = np.inf
     if params[4] == 1.0:
-        d = geodesic(x, y, *heuristic)
-        if np.isfinite(d):
-            bound = d
-    return max(0, math.ceil((bound - params[5]) / params[6] - 1e-9))
+        d = geodesic(x, y, bound, *heuristic)
+        if not np.isfinite(d) and np.isfinite(bound):
+            d = geodesic(x, y, np.inf, *heuristic)  # rounding broke the parent's bound
+    far = d if np.isfinite(d) else octile(goal[0] - x, goal[1] - y)
+    return max(0, math.ceil((far - params[5]) / params[6] - 1e-9)), d
 
 
 @numba.njit(cache=True)
@@ -223,13 +230,14 @@ def _pop(heap, size):
 
 
 @numba.njit(cache=True)
-def search(pos, g, parent, closed, h, table, heap, state, moves, mask, heuristic, params,
-           max_nodes, pause):
+def search(pos, g, parent, closed, h, geo, table, heap, state, moves, mask, heuristic,
+           params, max_nodes, pause):
     """A* over the lattice from node 0, resumable.
 
     One row per node: pos (m), g (actions from the start), parent, closed (expanded), h
-    (:func:`moves_to_goal`). table: merge key -> node (:func:`_slot`); heap: (f, -g,
-    counter, node) rows, ties broken toward the deeper node, then the earlier push.
+    and geo (:func:`moves_to_goal`'s h and G). table: merge key -> node
+    (:func:`_slot`); heap: (f, -g, counter, node) rows, ties broken toward the deeper
+    node, then the earlier push.
     state: nodes stored, pushes, expansions, result node, heap size, f of the last
     node expanded (a lower bound on the actions to the goal). params: goal x, y
     (m), goal radius squared (m^2), merge grid (m), then :func:`moves_to_goal`'s. Moves
@@ -282,7 +290,8 @@ def search(pos, g, parent, closed, h, table, heap, state, moves, mask, heuristic
                 table[slot, 0], table[slot, 1] = key, k
                 pos[k, 0], pos[k, 1] = nx, ny
                 closed[k] = False
-                h[k] = moves_to_goal(nx, ny, heuristic, params)
+                h[k], geo[k] = moves_to_goal(nx, ny, geo[i] + params[6] + 1e-9, heuristic,
+                                             params)
             g[k] = ng
             parent[k] = i
             counter += 1

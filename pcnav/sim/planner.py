@@ -144,7 +144,7 @@ def _heuristic(world, footprint: Footprint, start: np.ndarray,
     if (kind == "straight" or not goal_seen(world, polygons, normals, offsets)
             or inside_any(start[None], polygons)[0]):
         return data, 0.0, radius_off
-    if not np.isfinite(geodesic(start[0], start[1], *data)):
+    if not np.isfinite(geodesic(start[0], start[1], np.inf, *data)):
         raise WorldError(f"{world.name}: start ({start[0]:g}, {start[1]:g}) cannot reach the "
                          "goal (the walls grown by the robot's footprint close every way)")
     return data, 1.0, radius_off + MERGE_DRIFT
@@ -168,7 +168,7 @@ def _astar(world, start_xy, footprint: Footprint, step: float, max_nodes: int,
                        off, lat.step])
     nodes = _Nodes(4096)
     nodes.pos[0], nodes.g[0], nodes.parent[0] = start, 0, -1
-    nodes.h[0] = moves_to_goal(start[0], start[1], data, params)
+    nodes.h[0], nodes.geo[0] = moves_to_goal(start[0], start[1], np.inf, data, params)
     nodes.table = rehash(np.array([[round(start[0] / MERGE_GRID) * KEY_ROW
                                     + round(start[1] / MERGE_GRID), 0]]), 2 * 4096)
     nodes.heap[0] = (nodes.h[0], 0, 0, 0)
@@ -176,7 +176,7 @@ def _astar(world, start_xy, footprint: Footprint, step: float, max_nodes: int,
     with tqdm(unit=" nodes", desc=f"planning {world.name} from ({start[0]:g}, {start[1]:g})",
               file=sys.stderr, delay=PROGRESS_DELAY, unit_scale=True) as bar:
         while True:
-            status = search(nodes.pos, nodes.g, nodes.parent, nodes.closed, nodes.h,
+            status = search(nodes.pos, nodes.g, nodes.parent, nodes.closed, nodes.h, nodes.geo,
                             nodes.table, nodes.heap, state, lat.moves, lat._mask_data,
                             data, params, max_nodes, PROGRESS_EVERY)
             if status == FULL:
@@ -203,7 +203,8 @@ def _astar(world, start_xy, footprint: Footprint, step: float, max_nodes: int,
 class _Nodes:
     """The search's arrays (:func:`pcnav.sim.lattice_search.search`), doubled as it
     needs: per node its position (m), actions from the start, parent (-1: the start),
-    whether expanded and its heuristic (actions); the merge table and the queue."""
+    whether expanded, its heuristic (actions) and geodesic (m); the merge table and the
+    queue."""
 
     def __init__(self, capacity: int):
         self.pos = np.empty((capacity, 2))
@@ -211,11 +212,12 @@ class _Nodes:
         self.parent = np.empty(capacity, dtype=np.int64)
         self.closed = np.zeros(capacity, dtype=bool)
         self.h = np.empty(capacity, dtype=np.int64)
+        self.geo = np.empty(capacity)
         self.heap = np.empty((capacity, 4), dtype=np.int64)
         self.table = np.full((2 * capacity, 2), -1, dtype=np.int64)
 
     def grow(self) -> None:
-        for name in ("pos", "g", "parent", "closed", "h", "heap"):
+        for name in ("pos", "g", "parent", "closed", "h", "geo", "heap"):
             a = getattr(self, name)
             setattr(self, name, np.concatenate([a, np.zeros_like(a)]))
         self.table = rehash(self.table, 4 * len(self.g))
