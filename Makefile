@@ -1,4 +1,5 @@
-# pcnav: `make run` (short reproduction of the paper with figures), `make test`.
+# pcnav: `make run` (short reproduction of the paper with figures), `make test`;
+# `make docs` builds the documentation site (mkdocs build --strict, into site/).
 # The first of python3.11, python3.10, python3 that runs and is >= 3.10 (PyBullet has
 # binary wheels for 3.10 and 3.11); override with make PYTHON=/path/to/python.
 PYTHON ?= $(firstword $(foreach p,python3.11 python3.10 python3,$(shell $(p) -c \
@@ -7,8 +8,9 @@ PYTHON ?= $(firstword $(foreach p,python3.11 python3.10 python3,$(shell $(p) -c 
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.docs-installed
 
-.PHONY: run test bench lint clean
+.PHONY: run test docs bench lint clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || test -n "$(PYTHON)" || { echo "pcnav needs Python >= 3.10 and none of"\
@@ -25,6 +27,14 @@ run: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest
 
+$(DOCS_STAMP): $(STAMP) pyproject.toml
+	$(PY) -m pip install --quiet -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+# Strict: a broken link, a missing page or reference, or any warning fails the build.
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
 bench: $(STAMP)
 	$(PY) benchmarks/replay.py
 	$(PY) benchmarks/replay_strategies.py
@@ -40,4 +50,4 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports
 
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results site
