@@ -1,4 +1,4 @@
-"""Why prioritised sweeping stops improving with budget (README, budget curve).
+"""Why prioritised sweeping stops improving with budget (docs/studies/budget-curve.md).
 
 Runs episode 1 of a few M204 trials of the budget curve, then prioritised-sweeping
 phases of growing budgets from the same learner, and prints which place cells the

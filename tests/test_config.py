@@ -1,4 +1,5 @@
-"""The typed config: defaults (docs/model.md section 10), TOML loading, errors naming the key."""
+"""The typed config: defaults (pcnav/config/schema.py, the docs' configuration keys), TOML
+loading, errors naming the key."""
 
 import dataclasses
 

@@ -1,6 +1,7 @@
 """The configuration schema: every section and key, with its default, bounds and meaning.
 
-Every default (docs/model.md section 10) lives here, and only here.
+Every default lives here, and only here: the docs' configuration keys page
+(reference/config.md) is generated from these ``param`` fields (tools/docs_reference.py).
 
 A config file is TOML, a table per section below (``[learning]``, ...; a study's own section
 for its command only, pcnav.config.loading). Every key is optional; unknown keys, wrong types
