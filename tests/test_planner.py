@@ -146,7 +146,7 @@ def test_a_wall_behind_the_goal_leaves_the_straight_heuristic():
 
 def test_a_long_plan_is_kept_on_disk(tmp_path, monkeypatch):
     monkeypatch.setenv("PCNAV_CACHE", str(tmp_path))
-    monkeypatch.setattr(plan_cache, "CACHE_SECONDS", -1.0)  # keep every plan
+    monkeypatch.setattr(plan_cache, "CACHE_NODES", 0)  # keep every plan
     monkeypatch.setattr(plan_cache, "_MEMORY", {})
     w = world(walls=[[-0.6, 0.0, 1.1, 0.0]])
     path = optimal_path(w, (1.0, -1.4), POINT)

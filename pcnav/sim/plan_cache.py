@@ -2,11 +2,12 @@
 
 A plan is keyed by a hash of what decides it: the arena, the walls, their thickness,
 the goal and its radius, the start, the robot's footprint, its step, the planner's
-heuristic and version. Every plan is kept for the process; one that took longer than
-``CACHE_SECONDS`` is also written to the user's cache folder (``$PCNAV_CACHE``, else
-``$XDG_CACHE_HOME/pcnav/plans``, else ``~/.cache/pcnav/plans``; ``PCNAV_CACHE=""``
-keeps none on disk), one small JSON file per plan, so a long detour is planned once
-per machine, never next to the world file or in the repository.
+heuristic and version. Every plan is kept for the process; one whose search expanded
+more than ``CACHE_NODES`` lattice nodes (a second or more) is also written to the
+user's cache folder (``$PCNAV_CACHE``, else ``$XDG_CACHE_HOME/pcnav/plans``, else
+``~/.cache/pcnav/plans``; ``PCNAV_CACHE=""`` keeps none on disk), one small JSON file
+per plan, so a long detour is planned once per machine, never next to the world file
+or in the repository.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-CACHE_SECONDS = 1.0
-"""Plans that took longer than this (s) are kept on disk."""
+CACHE_NODES = 50_000
+"""Plans whose search expanded more lattice nodes than this are kept on disk (counted,
+not timed: the same plans on any machine, the first one's compilation aside)."""
 
 PLANNER_VERSION = 2
 """Raised whenever the planner may find other paths: older plans are then not read."""
@@ -68,12 +70,12 @@ def recall(key: str) -> np.ndarray | None:
     return path.copy()
 
 
-def remember(key: str, path: np.ndarray, seconds: float) -> None:
-    """Keep ``path`` under ``key``: for the process, and on disk if planning it took
-    longer than CACHE_SECONDS (a folder that cannot be written keeps nothing)."""
+def remember(key: str, path: np.ndarray, expanded: int) -> None:
+    """Keep ``path`` under ``key``: for the process, and on disk if its search expanded
+    more than CACHE_NODES nodes (a folder that cannot be written keeps nothing)."""
     _MEMORY[key] = np.array(path, dtype=float)
     folder = cache_folder()
-    if folder is None or seconds <= CACHE_SECONDS:
+    if folder is None or expanded <= CACHE_NODES:
         return
     tmp = folder / f".{key}.{os.getpid()}.tmp"
     try:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 import numpy as np
 from tqdm import tqdm
@@ -151,8 +150,9 @@ def _heuristic(world, footprint: Footprint, start: np.ndarray,
 
 
 def _astar(world, start_xy, footprint: Footprint, step: float, max_nodes: int,
-           heuristic: str) -> list[np.ndarray]:
-    """Positions of one shortest action sequence from start_xy into the goal region.
+           heuristic: str) -> tuple[np.ndarray, int]:
+    """(M + 1, 2) positions of one shortest action sequence from start_xy into the goal
+    region, and the number of nodes expanded.
 
     Raises WorldError when the goal region cannot be reached: by the walls' own geometry
     (no robot passes where a point cannot), by the walls grown by the footprint, or
@@ -197,7 +197,7 @@ def _astar(world, start_xy, footprint: Footprint, step: float, max_nodes: int,
     while k >= 0:
         path.append(nodes.pos[k].copy())
         k = int(nodes.parent[k])
-    return path[::-1]
+    return np.array(path[::-1]), int(state[2])
 
 
 class _Nodes:
@@ -235,9 +235,8 @@ def optimal_path(world, start_xy, footprint: Footprint, step: float = RobotConfi
     key = plan_key(world, start_xy, footprint, step, heuristic)
     path = recall(key)
     if path is None:
-        began = time.monotonic()
-        path = np.array(_astar(world, start_xy, footprint, step, max_nodes, heuristic))
-        remember(key, path, time.monotonic() - began)
+        path, expanded = _astar(world, start_xy, footprint, step, max_nodes, heuristic)
+        remember(key, path, expanded)
     return path
 
 
