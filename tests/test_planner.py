@@ -65,7 +65,8 @@ def test_start_on_the_exact_tolerance_is_blocked_on_both_sides():
 
 
 def test_search_gives_up_after_max_nodes_naming_the_setting(monkeypatch):
-    monkeypatch.setattr(plan_cache, "_MEMORY", {})  # plan afresh
+    monkeypatch.setenv("PCNAV_CACHE", "")  # plan afresh
+    monkeypatch.setattr(plan_cache, "_MEMORY", {})
     w = world(walls=[[-0.6, 0.0, 1.1, 0.0]])  # a detour round the wall's west end
     with pytest.raises(SearchLimitError, match=r"no path to the goal found within 30 "
                        r"lattice nodes of 0.08 m moves \(world.planner_nodes\)"):
