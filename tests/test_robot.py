@@ -91,7 +91,8 @@ def random_free_actions(sim, n, rng):
 
 
 CLUTTERED_SEEDS = (3, 5, 11)
-"""Worlds of 20 walls, 300 random free actions each (the 2,000-action run: see docs/explanation/robot.md)."""
+"""Worlds of 20 walls, 300 random free actions each (the 2,000-action run: see
+docs/explanation/robot.md)."""
 
 
 @pytest.fixture(scope="module", params=[0.02, 0.0], ids=["side_margin=0.02", "side_margin=0"])
