@@ -99,8 +99,7 @@ def test_a_step_too_short_for_the_planner_says_so(tmp_path, capsys):
     config = write_tiny_experiment(tmp_path)
     before = tree(tmp_path)
     refused(capsys, ["run", str(config), "--set", "robot.step=0.001", "--set",
-                     "scan_match.max_correction=0.0005", "--set", "world.planner_nodes=200",
-                     "--out", str(tmp_path / "out")],
+                     "world.planner_nodes=200", "--out", str(tmp_path / "out")],
             "start 1 (0.38, -0.38): no path to the goal found within 200 lattice nodes of "
             "0.001 m moves (world.planner_nodes)", "robot.step too short")
     assert tree(tmp_path) == before

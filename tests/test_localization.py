@@ -249,7 +249,8 @@ def test_a_trial_reports_pose_errors_and_is_deterministic():
     (["robot.motion='dynamic'", "robot.shape='body'", "scanner.beams=0"], "scanner.beams"),
     (["robot.motion='dynamic'", "robot.shape='body'", "scanner.max_range=0.04"],
      "scanner.max_range"),
-    (["scan_match.max_correction=0.05"], "scan_match.max_correction"),
+    (["robot.motion='dynamic'", "robot.shape='body'", "robot.localization='scan_match'",
+      "scan_match.max_correction=0.05"], "scan_match.max_correction"),
 ])
 def test_bad_localization_settings_are_refused_naming_the_key(overrides, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):

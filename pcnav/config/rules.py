@@ -114,7 +114,8 @@ def _scanner_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
         yield (("scan_match.prior_position", "scan_match.prior_heading"), "the prior's stds "
                "must be > 0 (a std of 0 would ignore the scan)")
     reach = (STEP_SLACK - 1.0) * cfg.robot.step
-    if match.max_correction > reach + 1e-12:
+    scanning = "scan_match" in {cfg.robot.localization, *cfg.robot.localizations}
+    if scanning and match.max_correction > reach + 1e-12:
         yield (("scan_match.max_correction", "robot.step"), "a believed step may exceed a "
                f"step by {STEP_SLACK - 1.0:g} steps at most (the path matrix's reach): "
                f"scan_match.max_correction must be <= {reach:g} m, not "
