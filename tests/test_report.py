@@ -115,3 +115,18 @@ def test_the_table_says_what_the_cap_was():
     md = table1_markdown(summarize(_rows()), cap=60)
     assert "capped: episodes stopped at the cap of 60 actions" in md
     assert "cap of" not in table1_markdown(summarize(_rows()))
+
+
+def test_a_progress_bar_off_a_terminal_is_redrawn_seldom(capsys):
+    from pcnav.report.progress import LOG_INTERVAL, advance, progress_bar, redraw_interval
+
+    assert redraw_interval() == LOG_INTERVAL  # pytest's captured stderr is no terminal
+    import time
+
+    bar = progress_bar(30, "trial")
+    for _ in range(30):  # 0.6 s: a terminal's bar would be redrawn some 6 times
+        time.sleep(0.02)
+        advance(bar)
+    bar.close()
+    err = capsys.readouterr().err
+    assert err.count("\r") <= 2 and "30/30" in err  # its first draw and its final line

@@ -35,7 +35,7 @@ from pcnav.experiment.records import write_episodes_csv, write_run_config
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session
 from pcnav.files import check_input_file
-from pcnav.report.progress import advance, progress_bar
+from pcnav.report.progress import advance, progress_bar, redraw_interval
 from pcnav.report.tables import summary_line, table_name, write_table1
 from pcnav.sim.localization import check_scanner_range
 
@@ -235,7 +235,8 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             config = cfg.to_dict()
             with progress_bar(len(specs), "trial", initial=len(specs) - len(todo),
                               enabled=progress) as bar, \
-                    _TrialsInFlight(bar, backend.workers, len(todo)) as in_flight:
+                    _TrialsInFlight(bar, backend.workers, len(todo),
+                                    interval=redraw_interval()) as in_flight:
                 with closing(backend.run(todo)) as results:
                     for result in results:
                         with critical_section():  # a trial is stored whole, or not at all
@@ -271,7 +272,8 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
 
 class _TrialsInFlight:
     """Keeps a sweep's progress bar moving between finished trials: it shows how many
-    trials are running and is redrawn every ``interval`` s (elapsed time)."""
+    trials are running and is redrawn every ``interval`` s (elapsed time; off a terminal
+    less often, pcnav.report.progress.redraw_interval)."""
 
     def __init__(self, bar: Any, workers: int, todo: int, interval: float = 1.0):
         self.bar, self.workers, self.left, self.interval = bar, workers, todo, interval

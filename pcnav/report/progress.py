@@ -1,4 +1,6 @@
-"""Progress bars (tqdm, on stderr) whose final 100 % line is drawn once."""
+"""Progress bars (tqdm, on stderr) whose final 100 % line is drawn once. Off a terminal
+(stderr to a log file or a pipe), where every redraw is one more line of the log, a bar
+is redrawn at most every :data:`LOG_INTERVAL` seconds."""
 
 from __future__ import annotations
 
@@ -6,11 +8,28 @@ import sys
 
 from tqdm import tqdm
 
+LOG_INTERVAL = 30.0
+"""Seconds between two redraws of a bar off a terminal."""
+
+
+def on_terminal() -> bool:
+    """Whether stderr, where the bars go, is a terminal."""
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):  # replaced by an object without it, or closed
+        return False
+
+
+def redraw_interval(terminal: float = 1.0) -> float:
+    """How often a bar that shows elapsed time is redrawn: every ``terminal`` seconds on
+    a terminal, every :data:`LOG_INTERVAL` seconds off one."""
+    return terminal if on_terminal() else LOG_INTERVAL
+
 
 def progress_bar(total: int, unit: str, *, initial: int = 0, enabled: bool = True) -> tqdm:
     """A progress bar on stderr; advance it with :func:`advance`."""
     return tqdm(total=total, initial=initial, unit=unit, file=sys.stderr, disable=not enabled,
-                dynamic_ncols=True)
+                dynamic_ncols=True, mininterval=redraw_interval(0.1))
 
 
 def advance(bar: tqdm) -> None:
