@@ -29,6 +29,7 @@ def _tool(name):
 
 
 reference = _tool("docs_reference")
+doc_commands = _tool("run_doc_commands")
 PENDING = {"localization.md"}  # tools/mkdocs_hooks.py: in the nav once it is written
 
 
@@ -171,3 +172,19 @@ def test_one_version_for_the_package_the_cli_the_citation_and_the_site():
     assert "version" in (ROOT / "tools/mkdocs_hooks.py").read_text(encoding="utf-8")
     for name in ("LICENSE", "CHANGELOG.md"):
         assert (ROOT / name).is_file()
+
+
+def test_ci_runs_the_tutorial_and_every_how_to_as_the_pages_say():
+    todo = {page.relative_to(ROOT).as_posix(): list(doc_commands.blocks(page))
+            for page in doc_commands.pages([])}
+    assert "docs/tutorial.md" in todo and "docs/howto/gym.md" in todo
+    for page, blocks in todo.items():
+        assert blocks, f"{page}: nothing for CI to run"
+    tutorial = "\n".join(doc_commands.shell_script(code)
+                         for _, lang, code in todo["docs/tutorial.md"] if lang == "sh")
+    assert "pcnav run experiments/table1.toml --workers 2 --trials 1" in tutorial
+    assert "pcnav run navigate --world myworld.toml --trials 2 --out results/myworld" in tutorial
+    assert "make " not in tutorial and "git clone" not in tutorial
+    heredoc = doc_commands.shell_script("cat > w.toml <<'TOML'\nname = \"w\"\nTOML\npcnav list")
+    assert heredoc.splitlines()[1:] == ["cat > w.toml <<'TOML'", 'name = "w"', "TOML",
+                                        "pcnav list"]
