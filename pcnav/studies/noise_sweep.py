@@ -137,32 +137,49 @@ def noise_markdown(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+LOCALIZER_COLOURS = {"odometry": "tab:red", "scan_match": "tab:blue", "true_pose": "tab:green"}
+"""Each localizer's colour in the sweep's figure; worlds and budgets differ by line style."""
+LINE_STYLES = ("-", "--", ":", "-.")
+SYMLOG_FLOOR = {"ratio": 0.1, "error": 0.001}
+"""Below this the panels' axes are linear (extra step ratio, pose error in m): the
+medians span three decades and the ceiling's error is 0."""
+
+
 def plot_noise_sweep(rows: list[dict], fig=None, axes=None):
     """Two panels against the noise level (%): the median extra step ratio of episodes
-    2-4 and their median final pose error, each with its interquartile band; one line
-    per localizer, world and budget."""
+    2-4 and their median final pose error, each with its interquartile band, on
+    symmetric-log axes; one colour per localizer, one line style per world and budget."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     if axes is None:
-        fig = fig or Figure(figsize=(10.0, 4.2), layout="constrained")
+        fig = fig or Figure(figsize=(10.0, 4.6), layout="constrained")
         FigureCanvasAgg(fig)
         axes = fig.subplots(1, 2)
     panels = (("ratio", "extra step ratio, episodes 2-4"),
               ("error", "final pose error, episodes 2-4 (m)"))
     groups = list(dict.fromkeys((r["localization"], r["world"], r["budget"]) for r in rows))
+    styles = {wb: LINE_STYLES[k % len(LINE_STYLES)]
+              for k, wb in enumerate(dict.fromkeys((r["world"], r["budget"]) for r in rows))}
     for ax, (key, label) in zip(axes, panels, strict=True):
         for k, group in enumerate(groups):
             line = [r for r in rows if (r["localization"], r["world"], r["budget"]) == group]
             x = np.array([r["level"] * 100 for r in line])
-            ax.plot(x, [r[f"{key}_median"] for r in line], "o-", color=f"C{k}",
+            colour = LOCALIZER_COLOURS.get(group[0], f"C{k}")
+            ax.plot(x, [r[f"{key}_median"] for r in line], marker="o",
+                    linestyle=styles[group[1:]], color=colour,
                     label=f"{group[0]}: {group[1]}, RB={format_budget(group[2])}")
             ax.fill_between(x, [r[f"{key}_q1"] for r in line], [r[f"{key}_q3"] for r in line],
-                            color=f"C{k}", alpha=0.15, linewidth=0)
+                            color=colour, alpha=0.1, linewidth=0)
+        ax.set_yscale("symlog", linthresh=SYMLOG_FLOOR[key])
+        ax.set_ylim(bottom=0.0)
         ax.set_xlabel("odometry noise: wheel slip = encoder noise (% std)")
         ax.set_ylabel(f"{label} (median, IQR)")
         ax.set_xticks(sorted({r["level"] * 100 for r in rows}))
-        ax.legend(fontsize=7)
+        ax.grid(True, which="major", alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(3, len(labels)),
+               fontsize=8, frameon=False)
     return fig, axes
 
 
