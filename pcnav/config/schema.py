@@ -240,7 +240,8 @@ class ScanMatchConfig:
     heading_search: float = param(
         30.0, "a match the gate refuses is tried again from the predicted heading turned by "
               "+-10, +-20, ... degrees up to this (an in-place turn can slip by tens of "
-              "degrees); the best accepted one is taken (0: no retries)", min=0.0, max=180.0)
+              "degrees), nearest first, until one is accepted (0: no retries)", min=0.0,
+        max=180.0)
     max_correction: float = param(
         0.04, "an accepted match moves the believed position at most this far per action "
               "(m); a larger correction is spread over the next actions, so a believed step "

@@ -122,10 +122,10 @@ class ScanMatcher:
     def estimate(self, ranges: np.ndarray, prior: np.ndarray) -> Match:
         """Match a scan (beams,) of ranges (m, NaN: no return) from the odometric
         prediction ``prior`` (3,) x, y, heading. A match the gate refuses is tried again
-        from headings turned by +-HEADING_STEP, ... up to ``heading_search``; the accepted
-        one with the most inliers is taken, its position at most ``max_correction`` from
-        the prior. With none accepted, the prior is kept (the match returned is the first
-        one, refused)."""
+        from headings turned by +-HEADING_STEP, +-2 HEADING_STEP, ... up to
+        ``heading_search``, nearest first, until one is accepted; its position is taken
+        at most ``max_correction`` from the prior. With none accepted, the prior is kept
+        (the match returned is the first one, refused)."""
         cfg, valid = self.cfg, np.isfinite(ranges)
         points = self.mount + ranges[valid, None] * self.directions[valid]
         prior = np.asarray(prior, dtype=float)
@@ -137,9 +137,7 @@ class ScanMatcher:
         for turn in (sign * t for t in turns for sign in (1.0, -1.0)):
             if best.accepted:
                 break
-            match = self._match(points, prior + np.array([0.0, 0.0, turn]))
-            if match.accepted and (not best.accepted or match.inlier_share > best.inlier_share):
-                best = match
+            best = self._match(points, prior + np.array([0.0, 0.0, turn]))
         if not best.accepted:
             self.rejected += 1
             return Match(prior, first.inlier_share, first.residual, False)
