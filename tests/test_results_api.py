@@ -174,3 +174,23 @@ def test_plot_trajectory_bad_input_is_one_line_and_writes_nothing(results, tmp_p
     assert main(["plot", "trajectory", str(results), *flags]) == 2
     assert capsys.readouterr().err.strip() == f"pcnav: error: {message}"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_run_redraws_a_runs_figures_in_any_format(results, tmp_path, capsys):
+    out = tmp_path / "pdf"
+    assert main(["plot", "run", str(results), "--format", "pdf", "--dpi", "72",
+                 "--out", str(out)]) == 0
+    pdfs = sorted(out.glob("*.pdf"))
+    assert [p.name for p in pdfs] == [f"tiny_{name}.pdf" for name in (
+        "fig5_optimal_paths", "fig6_extra_step_ratio", "fig7_trajectories",
+        "path_matrix_value")]
+    assert all(p.read_bytes().startswith(b"%PDF") for p in pdfs)
+    assert capsys.readouterr().out.strip() == f"figures: {out} (4 PDF)"
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("a user's file")
+    assert main(["plot", "run", str(results), "--out", str(mine)]) == 2
+    assert main(["plot", "run", str(tmp_path / "typo")]) == 2
+    assert main(["plot", "run", str(results), "--dpi", "3", "--out", str(tmp_path / "x")]) == 2
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    assert not (tmp_path / "x").exists()

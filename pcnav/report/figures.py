@@ -1,4 +1,4 @@
-"""The sweep's figures (PNG, metres on the spatial axes).
+"""The sweep's figures (PNG by default, or SVG or PDF; metres on the spatial axes).
 
 - Fig. 5: each world with its optimal paths (A* of the planner) from starts 1-4.
 - Fig. 6: box plots of the extra step ratio per episode and replay budget.
@@ -137,8 +137,9 @@ def plot_value_map(world, centres: np.ndarray, value: np.ndarray, fig: Figure | 
 
 
 def write_figures(store: TrialStore, session: Worlds, specs: Sequence[TrialKey],
-                  fig_dir: str | Path) -> list[Path]:
-    """Write every figure of a sweep into ``fig_dir``; returns the PNG paths.
+                  fig_dir: str | Path, fmt: str = "png", dpi: int = 110) -> list[Path]:
+    """Write every figure of a sweep into ``fig_dir`` (``fmt``: png, svg or pdf, at ``dpi``
+    dots per inch); returns their paths.
 
     ``store``: the sweep's results; ``session``: its worlds (place cells, optimal
     paths); ``specs``: its trials. Per world: Fig. 5, Fig. 6,
@@ -151,8 +152,9 @@ def write_figures(store: TrialStore, session: Worlds, specs: Sequence[TrialKey],
     written = []
 
     def save(fig: Figure, name: str) -> None:
-        save_figure(fig, fig_dir / name, dpi=110)
-        written.append(fig_dir / name)
+        path = fig_dir / f"{Path(name).stem}.{fmt}"
+        save_figure(fig, path, dpi=dpi, fmt=fmt)
+        written.append(path)
 
     paths_by_world = dict.fromkeys(s.world_path for s in specs)
     for world_path in paths_by_world:
