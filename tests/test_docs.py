@@ -30,9 +30,6 @@ def _tool(name):
 
 reference = _tool("docs_reference")
 doc_commands = _tool("run_doc_commands")
-PENDING = {"localization.md"}  # tools/mkdocs_hooks.py: in the nav once it is written
-
-
 def nav_pages() -> list[str]:
     """Every page mkdocs.yml's nav names (read without a YAML parser)."""
     text = (ROOT / "mkdocs.yml").read_text()
@@ -54,7 +51,7 @@ def test_the_nav_names_the_sites_pages():
     pages = nav_pages()
     assert len(pages) >= 25 and len(set(pages)) == len(pages)
     for page in pages:
-        assert page in reference.PAGES or page in PENDING or (DOCS / page).is_file(), page
+        assert page in reference.PAGES or (DOCS / page).is_file(), page
     for section in ("tutorial.md", "howto/worlds.md", "howto/sweeps.md", "howto/export.md",
                     "howto/gym.md", "howto/noise-sweep.md", "howto/animations.md",
                     "howto/extend.md", "reference/config.md", "reference/cli.md",
@@ -63,7 +60,7 @@ def test_the_nav_names_the_sites_pages():
         assert section in pages
 
 
-@pytest.mark.parametrize("page", [p for p in nav_pages() if p not in PENDING])
+@pytest.mark.parametrize("page", nav_pages())
 def test_every_page_in_the_nav_has_a_command_or_code_block(page):
     blocks = [b for b in code_blocks(page_text(page)) if b.strip()]
     assert blocks, f"docs/{page}: no code block (a command to run, or code)"
