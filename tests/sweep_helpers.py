@@ -56,3 +56,16 @@ def stored_tiny_run(folder: Path, *flags: str) -> Path:
     assert main(["run", str(write_tiny_experiment(folder)), "--out", str(out), "--workers", "1",
                  "--no-figures", "--no-progress", *flags]) == 0
     return out
+
+
+def refused(capsys, argv: list[str], *expected: str) -> str:
+    """``pcnav argv`` exits 2 with one line on stderr, pcnav's error, holding ``expected``;
+    returns that stderr."""
+    from pcnav.cli.main import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("pcnav: error: "), err
+    for text in expected:
+        assert text in err, err
+    return err

@@ -6,22 +6,13 @@ exits 2 and writes nothing."""
 import os
 
 import pytest
-from sweep_helpers import write_tiny_experiment
+from sweep_helpers import refused, write_tiny_experiment
 
 from pcnav.bundled import worlds
-from pcnav.cli.main import main
 from pcnav.config import load_config
 from pcnav.errors import ConfigError
 from pcnav.experiment.sweep import MAX_CELL_PAIRS, validate
 from pcnav.files import MAX_INPUT_BYTES
-
-
-def refused(capsys, argv, *expected):
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert len(err.splitlines()) == 1 and err.startswith("pcnav: error: "), err
-    for text in expected:
-        assert text in err, err
 
 
 def files(folder):

@@ -9,7 +9,7 @@ import subprocess
 import sys
 
 import pytest
-from sweep_helpers import TINY_CONFIG, stored_tiny_run, write_tiny_experiment
+from sweep_helpers import TINY_CONFIG, refused, stored_tiny_run, write_tiny_experiment
 
 from pcnav.cli.main import main
 from pcnav.errors import PcnavError
@@ -22,15 +22,6 @@ def snapshot(folder):
     """Every file under ``folder`` with its bytes (to see that nothing changed)."""
     return {p.relative_to(folder).as_posix(): p.read_bytes()
             for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def refused(capsys, argv, *expected):
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert len(err.splitlines()) == 1 and err.startswith("pcnav: error: "), err
-    for text in expected:
-        assert text in err, err
-    return err
 
 
 def run_tiny(config, out, *flags):
