@@ -89,3 +89,20 @@ def test_one_grouping_and_quartile_helper():
     assert list(groups) == ["b", "a"] and [r["v"] for r in groups["b"]] == [1.0, 3.0, 2.0]
     assert quartiles(r["v"] for r in groups["b"]) == (1.5, 2.0, 2.5)
     assert quartiles([5.0]) == (5.0, 5.0, 5.0)
+
+
+def test_capped_episodes_are_marked_on_fig6():
+    from pcnav.report.figures import plot_extra_step_ratios
+
+    rows = [{"world": "M204", "budget": b, "trial": t, "episode": e,
+             "extra_step_ratio": 0.5 + t, "capped": (b, t, e) == (0, 2, 3)}
+            for b in (0, 16_000_000) for t in range(3) for e in (1, 2, 3, 4)]
+    fig, ax = plot_extra_step_ratios(rows, "M204")
+    triangles = [line for line in ax.get_lines() if line.get_marker() == "^" and
+                 len(line.get_xdata())]
+    assert len(triangles) == 1 and triangles[0].get_ydata().tolist() == [2.5]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "capped (a lower bound)" in labels
+    uncapped = [dict(r, capped=False) for r in rows]
+    _, ax = plot_extra_step_ratios(uncapped, "M204")
+    assert "capped (a lower bound)" not in [t.get_text() for t in ax.get_legend().get_texts()]

@@ -40,14 +40,15 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
     """Fig. 6: extra step ratio per episode (x) for each budget (side by side boxes).
 
     ``rows``: episode rows (episodes.csv columns); only those of ``world`` are drawn.
-    The paper's median is marked where the world is one of the paper's.
+    The paper's median is marked where the world is one of the paper's, and every
+    capped episode (its ratio a lower bound) by a red triangle.
     """
     fig, ax = new_axes(fig, ax, (8.2, 4.2))
     rows = [r for r in rows if r["world"] == world]
     budgets = sorted({int(r["budget"]) for r in rows})
     episodes = sorted({int(r["episode"]) for r in rows})
     width = 0.8 / max(len(budgets), 1)
-    with_paper = False
+    with_paper = capped_any = False
     for b, budget in enumerate(budgets):
         offset = (b - (len(budgets) - 1) / 2) * width
         data = [[r["extra_step_ratio"] for r in rows
@@ -60,6 +61,13 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
                    flierprops={"marker": ".", "markersize": 3, "markeredgecolor": color})
         ax.plot([], [], "s", color=color, alpha=0.55, markersize=10,
                 label=f"RB = {format_budget(budget)}")
+        capped = [(e + offset, r["extra_step_ratio"]) for e in episodes for r in rows
+                  if int(r["budget"]) == budget and int(r["episode"]) == e
+                  and bool(int(r["capped"]))]
+        if capped:
+            ax.plot(*zip(*capped, strict=True), "^", color="tab:red", markersize=6,
+                    markerfacecolor="none", markeredgewidth=1.2, zorder=4)
+            capped_any = True
         paper = [(e + offset, paper_value(world, e, budget)) for e in episodes]
         paper = [(x, v) for x, v in paper if v is not None]
         if paper:
@@ -67,6 +75,9 @@ def plot_extra_step_ratios(rows: Sequence[dict], world: str, fig: Figure | None 
             with_paper = True
     if with_paper:
         ax.plot([], [], "kx", markersize=8, markeredgewidth=2, label="paper's median")
+    if capped_any:
+        ax.plot([], [], "^", color="tab:red", markersize=6, markerfacecolor="none",
+                markeredgewidth=1.2, label="capped (a lower bound)")
     # Linear over [0, 2], where every median after replay lies, logarithmic above.
     ax.set_yscale("symlog", linthresh=RATIO_LINEAR_UP_TO, linscale=1.6)
     ax.set_ylim(bottom=0)
