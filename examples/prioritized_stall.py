@@ -11,8 +11,7 @@ import copy
 
 import numpy as np
 
-from pcnav.bundled import world_file
-from pcnav.config import load_config
+from pcnav.config import load_config, world_file
 from pcnav.core.prioritized import prioritized_sweeping
 from pcnav.core.replay import replay_tables
 from pcnav.experiment.trial import Session, TrialRun

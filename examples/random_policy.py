@@ -4,7 +4,7 @@ Runs from any folder: the world is the bundled M104."""
 import gymnasium as gym
 
 import pcnav
-from pcnav.bundled import world_file
+from pcnav.config import world_file
 
 gym.register_envs(pcnav)  # import pcnav registers pcnav/MazeNav-v0; this says so
 env = gym.make("pcnav/MazeNav-v0", world=world_file("M104"))  # the bundled worlds/M104.toml

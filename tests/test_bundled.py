@@ -1,13 +1,12 @@
-"""The bundled configs, worlds and robot (pcnav.bundled): found by name, a file of the
+"""The bundled configs, worlds and robot (pcnav.config.bundled): found by name, a file of the
 same name wins, and their listing."""
 
 from pathlib import Path
 
 import pytest
 
-from pcnav import bundled
 from pcnav.cli.main import main
-from pcnav.config import load_config
+from pcnav.config import bundled, load_config
 from pcnav.errors import PcnavError
 
 REPO = Path(__file__).resolve().parents[1]

@@ -8,8 +8,8 @@ import os
 import pytest
 from sweep_helpers import refused, write_tiny_experiment
 
-from pcnav.bundled import worlds
 from pcnav.config import load_config
+from pcnav.config.bundled import worlds
 from pcnav.errors import ConfigError
 from pcnav.experiment.sweep import MAX_CELL_PAIRS, validate
 from pcnav.files import MAX_INPUT_BYTES

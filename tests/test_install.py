@@ -67,7 +67,7 @@ def test_the_wheel_holds_every_module_and_every_bundled_file(installed):
 
 
 def test_the_installed_pcnav_is_the_wheel_and_finds_its_bundled_files(installed):
-    done = run([installed["python"], "-c", "import pcnav, pcnav.bundled as b; "
+    done = run([installed["python"], "-c", "import pcnav, pcnav.config.bundled as b; "
                 "print(pcnav.__file__); print(b.urdf_path()); print(b.config_file('table1'))"],
                installed["cwd"])
     lines = done.stdout.split()

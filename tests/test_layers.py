@@ -1,7 +1,9 @@
 """The package's layers, read from its import graph (every import, at module level or
 inside a function): the graph has no cycle, not even inside a layer; each layer imports
 only the layers below it; nothing imports the command line; the report takes no
-experiment object untyped; and no module grows past ~400 lines."""
+experiment object untyped; the simulator reaches the package's resources (the URDF, the
+bundled worlds) only through the configuration package; and no module grows past ~400
+lines."""
 
 import ast
 import shutil
@@ -15,7 +17,7 @@ import pcnav
 
 PACKAGE = Path(pcnav.__file__).parent
 
-FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files", "pcnav.bundled")
+FOUNDATIONS = ("pcnav.config", "pcnav.errors", "pcnav.geometry", "pcnav.files")
 
 ALLOWED = {
     "foundations": {"foundations"},
@@ -34,6 +36,10 @@ registration, ``open_results``) and ``__main__``."""
 FORBIDDEN_EXTERNAL = {"core": {"pybullet", "pybullet_utils", "matplotlib", "gymnasium"},
                       "sim": {"matplotlib", "gymnasium"}}
 """Third-party packages a layer must not import: the learning core runs without PyBullet."""
+
+RESOURCE_MODULES = ("importlib.resources", "importlib_resources", "pkg_resources",
+                    "pcnav.robots", "pcnav.worlds", "pcnav.experiments")
+"""What reads the package's resources; pcnav.config.bundled is the one module that may."""
 
 LINE_LIMIT = Path(__file__).resolve().parent.parent / "tools" / "line_limit.py"
 
@@ -125,6 +131,24 @@ def untyped_experiment_objects(root: Path) -> list[str]:
     return found
 
 
+def resource_reaches(root: Path, package: str = "sim") -> list[str]:
+    """Imports of ``package`` that reach the package's resources other than through the
+    configuration package (pcnav.config: ``urdf_path``, ``world_file``), as
+    'module -> imported'."""
+    found = []
+    for path in sorted((root / package).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                targets = [node.module or ""] + [f"{node.module}.{a.name}" for a in node.names]
+            else:
+                continue
+            found += [f"{package}.{path.stem} -> {target}" for target in targets
+                      if target in RESOURCE_MODULES]
+    return sorted(set(found))
+
+
 def layer(module: str) -> str:
     if module in FOUNDATIONS or module.rpartition(".")[0] in FOUNDATIONS:
         return "foundations"
@@ -160,6 +184,21 @@ def test_every_import_points_down_the_layers():
 
 def test_the_report_takes_no_untyped_experiment_object():
     assert untyped_experiment_objects(PACKAGE) == []
+
+
+def test_the_simulator_reaches_resources_only_through_the_config_package(tmp_path):
+    """pcnav.sim reads the URDF (and any other bundled file) through pcnav.config; a
+    module of it that opens the package's resources itself is named."""
+    assert resource_reaches(PACKAGE) == []
+    root = tmp_path / "pcnav"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    (root / "sim" / "robot.py").write_text((root / "sim" / "robot.py").read_text()
+                                           + "\n\ndef _urdf():\n    from importlib import "
+                                           "resources\n    return resources\n")
+    (root / "sim" / "world.py").write_text((root / "sim" / "world.py").read_text()
+                                           + "\nimport pcnav.worlds\n")
+    assert resource_reaches(root) == ["sim.robot -> importlib.resources",
+                                      "sim.world -> pcnav.worlds"]
 
 
 def test_import_linter_finds_no_cycle():

@@ -6,9 +6,8 @@ import pytest
 from sweep_helpers import TINY_CONFIG, write_tiny_experiment
 
 import pcnav.studies.compare_rl_units  # noqa: F401  (registers its [rl] section)
-from pcnav import bundled
 from pcnav.cli.main import main
-from pcnav.config import STUDY_SECTIONS, load_config
+from pcnav.config import STUDY_SECTIONS, bundled, load_config
 from pcnav.errors import ConfigError
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session

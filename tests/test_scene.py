@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pcnav import bundled
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, bundled
 from pcnav.errors import PcnavError
 from pcnav.sim import robot as robot_module
 from pcnav.sim.scene import wall_boxes

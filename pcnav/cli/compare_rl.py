@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def compare_rl(args: argparse.Namespace) -> int:
-    from pcnav.bundled import world_file
+    from pcnav.config import world_file
     from pcnav.studies.compare_rl import run_compare_rl
 
     overrides = list(args.overrides)

@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.bundled import config_file
 from pcnav.cli.options import described
-from pcnav.config import load_config
+from pcnav.config import config_file, load_config
 from pcnav.experiment.records import to_toml
 from pcnav.files import tomllib
 

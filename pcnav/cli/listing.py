@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav import bundled
 from pcnav.cli.options import described
+from pcnav.config import bundled
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.bundled import config_file, world_file
 from pcnav.cli.options import described, parse_budget, parse_workers, results_folder
-from pcnav.config import load_config, parse_override
+from pcnav.config import config_file, load_config, parse_override, world_file
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

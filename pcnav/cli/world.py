@@ -27,9 +27,8 @@ import json
 import sys
 from pathlib import Path
 
-from pcnav.bundled import world_file
 from pcnav.cli.options import add_figure_options, described, figure_output
-from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of
+from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of, world_file
 from pcnav.errors import PcnavError
 from pcnav.files import atomic_path, temporary_name
 from pcnav.geometry import Footprint

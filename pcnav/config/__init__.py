@@ -9,9 +9,12 @@ and the key. Units: m, rad, actions, events.
 - :mod:`pcnav.config.schema`: the sections and their keys (:func:`param`);
 - :mod:`pcnav.config.loading`: :class:`Config`, TOML files, ``--set`` overrides, checks;
 - :mod:`pcnav.config.rules`: the rules between keys, and :func:`footprint_of`;
-- :mod:`pcnav.config.strategies`: the replay strategies and what each needs.
+- :mod:`pcnav.config.strategies`: the replay strategies and what each needs;
+- :mod:`pcnav.config.bundled`: the configs, worlds and robot shipped with pcnav, the one
+  way into the package's resources (the simulator reads the URDF through it).
 """
 
+from pcnav.config.bundled import config_file, urdf_dimensions, urdf_path, world_file
 from pcnav.config.loading import (
     RULES,
     STUDY_SECTIONS,
@@ -44,6 +47,7 @@ from pcnav.config.strategies import STRATEGIES, Strategy
 __all__ = ["RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECTIONS", "Config", "DetoursConfig",
            "LearningConfig", "PlaceCellConfig", "ProtocolConfig", "ReplayConfig",
            "ReplayStrategy", "RobotConfig", "ScanMatchConfig", "ScannerConfig",
-           "Strategy", "WorldConfig", "broken_rules", "check_rules", "footprint_of",
-           "from_dict", "load_config", "param", "parse_override", "register_rules",
-           "section_from_dict", "study_section"]
+           "Strategy", "WorldConfig", "broken_rules", "check_rules", "config_file",
+           "footprint_of", "from_dict", "load_config", "param", "parse_override",
+           "register_rules", "section_from_dict", "study_section", "urdf_dimensions",
+           "urdf_path", "world_file"]

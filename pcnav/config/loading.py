@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from pcnav.bundled import config_file, world_file
+from pcnav.config.bundled import config_file, world_file
 from pcnav.config.schema import (
     DetoursConfig,
     LearningConfig,
@@ -207,7 +207,7 @@ def load_config(path: str | Path | None, overrides: typing.Iterable[str | tuple]
     a command line flag has already parsed (flag: e.g. ``--motion dynamic``, named by
     errors), checked like values in the file. study: as in from_dict.
 
-    ``path`` may name a bundled config (``table1``, pcnav.bundled). Relative world paths
+    ``path`` may name a bundled config (``table1``, pcnav.config.bundled). Relative world paths
     in ``[protocol].worlds`` are resolved against the config file's folder, so a config
     runs the same from any working directory; a name that is no file there is a bundled
     world's (``M104``).

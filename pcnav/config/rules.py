@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-from pcnav.bundled import urdf_dimensions
+from pcnav.config.bundled import urdf_dimensions
 from pcnav.config.loading import Config, register_rules
 from pcnav.config.schema import STEP_SLACK, RobotConfig
 from pcnav.config.strategies import STRATEGIES

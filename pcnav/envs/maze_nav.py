@@ -45,8 +45,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from pcnav.bundled import world_file
-from pcnav.config import Config, RobotConfig, footprint_of, load_config
+from pcnav.config import Config, RobotConfig, footprint_of, load_config, world_file
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import PcnavError
 from pcnav.sim.simulator import Simulator

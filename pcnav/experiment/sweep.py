@@ -25,8 +25,7 @@ from typing import IO, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pcnav.bundled import world_file
-from pcnav.config import Config
+from pcnav.config import Config, world_file
 from pcnav.core.place_cells import uncovered_spot, uniform_shape
 from pcnav.errors import ConfigError, critical_section
 from pcnav.experiment.backend import Backend, TrialSpec

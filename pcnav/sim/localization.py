@@ -25,8 +25,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from pcnav.bundled import urdf_path
-from pcnav.config import ScanMatchConfig, ScannerConfig
+from pcnav.config import ScanMatchConfig, ScannerConfig, urdf_path
 from pcnav.errors import ConfigError
 from pcnav.sim.scan_match import COARSE, EdgeGrid, Match
 from pcnav.sim.scene import WALL_GROUP, BulletClient

@@ -26,8 +26,7 @@ import math
 
 import numpy as np
 
-from pcnav.bundled import urdf_dimensions, urdf_path
-from pcnav.config import RobotConfig
+from pcnav.config import RobotConfig, urdf_dimensions, urdf_path
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.geometry import HEADINGS
 from pcnav.sim.scene import (

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pcnav.bundled import config_file
 from pcnav.config import (
     Config,
+    config_file,
     load_config,
     param,
     parse_override,

@@ -19,8 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from pcnav.bundled import world_file
-from pcnav.config import STEP_SLACK, Config, footprint_of
+from pcnav.config import STEP_SLACK, Config, footprint_of, world_file
 from pcnav.core.path_matrix import PathMatrix
 from pcnav.core.place_cells import PlaceCells
 from pcnav.errors import ConfigError

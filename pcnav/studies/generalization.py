@@ -22,8 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pcnav.bundled import world_file
-from pcnav.config import Config
+from pcnav.config import Config, world_file
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.sweep import run_variants
