@@ -115,7 +115,7 @@
   </joint>
   <!-- scanner: a 2D range scanner (a small lidar) on top of the chassis, above the axle,
        its beams 0.055 m above the floor. A frame only: PyBullet ignores <sensor>, pcnav
-       reads its origin (pcnav.sim.localization); beams, range and noise are [scanner]
+       reads its origin (pcnav.config.bundled); beams, range and noise are [scanner]
        settings. -->
   <sensor name="scanner" type="ray">
     <parent link="chassis"/>

@@ -257,6 +257,23 @@ def test_bad_localization_settings_are_refused_naming_the_key(overrides, key):
         load_config(None, overrides)
 
 
+def test_the_simulator_checks_localization_by_the_configs_rules():
+    """A bare robot config is checked against the config's rules (check_robot): the
+    kinematic robot cannot localize, and the scanner, mounted on the URDF's body 0.055 m
+    above the floor, needs walls taller than that, whether loaded or simulated."""
+    with pytest.raises(ConfigError, match="^robot config: robot.localization, robot.motion: "
+                       "localization other than 'odometry'"):
+        Simulator(WORLD, RobotConfig(shape="body", localization="true_pose"))
+    low = "the scanner's beams run 0.055 m above the floor"
+    with pytest.raises(ConfigError, match=f"^robot config: robot.wall_height, "
+                       f"robot.localization: {low}"):
+        Simulator(WORLD, dataclasses.replace(SCANNING, wall_height=0.05))
+    with pytest.raises(ConfigError, match=f"robot.wall_height, robot.localization: {low}"):
+        load_config(None, ["robot.motion='dynamic'", "robot.shape='body'",
+                           "robot.localization='scan_match'", "robot.wall_height=0.05",
+                           "robot.sensor_height=0.02"])
+
+
 def test_a_scanner_range_short_of_the_arena_is_refused():
     world = load_world(REPO / "worlds" / "M204.toml")
     check_scanner_range(world, ScannerConfig())

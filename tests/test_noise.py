@@ -87,7 +87,8 @@ def test_a_noisy_robot_needs_a_generator():
 
 @pytest.mark.parametrize("kind", ["wheel_slip", "encoder_noise"])
 def test_the_kinematic_robot_refuses_noise(kind):
-    with pytest.raises(ConfigError, match="motion = 'dynamic'"):
+    with pytest.raises(ConfigError, match=f"^robot config: robot.{kind}, robot.motion: "
+                       "odometry noise needs robot.motion = \"dynamic\""):
         Simulator(OPEN, RobotConfig(shape="body", **{kind: 0.01}))
 
 

@@ -61,9 +61,13 @@ def test_kinematic_moves_exactly_one_step(shape):
 
 
 def test_dynamic_needs_the_body():
-    with pytest.raises(ConfigError, match="shape = 'body'"):
+    """The simulator checks a bare robot config against the config's rules, messages and
+    all (pcnav.config.check_robot)."""
+    with pytest.raises(ConfigError, match="^robot config: robot.motion, robot.shape: dynamic "
+                       "motion drives the wheeled robot, which needs robot.shape = \"body\""):
         Simulator(OPEN, RobotConfig(motion="dynamic", shape="point"))
-    with pytest.raises(ConfigError, match="body_radius"):
+    with pytest.raises(ConfigError, match="^robot config: robot.motion, robot.body_radius: "
+                       "dynamic motion drives the URDF body of radius 0.045 m"):
         Simulator(OPEN, RobotConfig(motion="dynamic", shape="body", body_radius=0.03))
 
 

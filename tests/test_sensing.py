@@ -88,5 +88,10 @@ def test_free_distance_to_a_wall_face_by_hand():
 
 
 def test_short_rays_are_refused():
-    with pytest.raises(ConfigError, match="ray_range"):
+    with pytest.raises(ConfigError, match="^robot config: robot.ray_range, robot.step, "
+                       "robot.body_radius, robot.margin: the mask's rays must reach past one "
+                       "step and the clearance: robot.ray_range must be > 0.15 m"):
         Simulator(cluttered_world(0), RobotConfig(shape="body", ray_range=0.15))
+    with pytest.raises(ConfigError, match="^robot config: robot.sensor_height, "
+                       "robot.wall_height: the mask's rays run at robot.sensor_height"):
+        Simulator(cluttered_world(0), RobotConfig(shape="body", sensor_height=0.2))

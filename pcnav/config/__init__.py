@@ -14,7 +14,13 @@ and the key. Units: m, rad, actions, events.
   way into the package's resources (the simulator reads the URDF through it).
 """
 
-from pcnav.config.bundled import config_file, urdf_dimensions, urdf_path, world_file
+from pcnav.config.bundled import (
+    config_file,
+    scanner_mount,
+    urdf_dimensions,
+    urdf_path,
+    world_file,
+)
 from pcnav.config.loading import (
     RULES,
     STUDY_SECTIONS,
@@ -27,7 +33,7 @@ from pcnav.config.loading import (
     section_from_dict,
     study_section,
 )
-from pcnav.config.rules import broken_rules, footprint_of
+from pcnav.config.rules import broken_rules, check_robot, footprint_of
 from pcnav.config.schema import (
     STEP_SLACK,
     DetoursConfig,
@@ -47,7 +53,7 @@ from pcnav.config.strategies import STRATEGIES, Strategy
 __all__ = ["RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECTIONS", "Config", "DetoursConfig",
            "LearningConfig", "PlaceCellConfig", "ProtocolConfig", "ReplayConfig",
            "ReplayStrategy", "RobotConfig", "ScanMatchConfig", "ScannerConfig",
-           "Strategy", "WorldConfig", "broken_rules", "check_rules", "config_file",
-           "footprint_of", "from_dict", "load_config", "param", "parse_override",
-           "register_rules", "section_from_dict", "study_section", "urdf_dimensions",
-           "urdf_path", "world_file"]
+           "Strategy", "WorldConfig", "broken_rules", "check_robot", "check_rules",
+           "config_file", "footprint_of", "from_dict", "load_config", "param",
+           "parse_override", "register_rules", "scanner_mount", "section_from_dict",
+           "study_section", "urdf_dimensions", "urdf_path", "world_file"]

@@ -16,7 +16,7 @@ from importlib.resources import files
 from pathlib import Path
 from xml.etree import ElementTree
 
-from pcnav.errors import PcnavError
+from pcnav.errors import ConfigError, PcnavError
 
 URDF_NAME = "pcnav_diffdrive.urdf"
 WORLD_SUFFIXES = (".toml", ".xml")
@@ -103,3 +103,17 @@ def urdf_dimensions(path: Path | None = None) -> tuple[float, float, float]:
 
     axle = math.dist(joint_xyz("left_wheel_joint"), joint_xyz("right_wheel_joint"))
     return collision_radius("left_wheel"), axle, collision_radius("chassis")
+
+
+@cache
+def scanner_mount(path: Path | None = None) -> tuple[float, float, float]:
+    """The scanner frame's position (x ahead, y left, z up; m) relative to the base frame
+    (the axle centre, at axle height) in the URDF at ``path`` (default: the robot's):
+    its ``<sensor name="scanner">`` element's origin."""
+    robot = ElementTree.parse(path or urdf_path()).getroot()
+    sensor = robot.find("sensor[@name='scanner']/origin")
+    if sensor is None:
+        raise ConfigError(f"{path or urdf_path()}: the robot has no <sensor name='scanner'> "
+                          "frame, so robot.localization = 'scan_match' cannot scan")
+    x, y, z = (float(v) for v in sensor.get("xyz").split())
+    return x, y, z

@@ -5,9 +5,10 @@ for its action mask (:func:`footprint_of`).
 A value alone is checked where its key is declared (type and bounds, pcnav.config.schema);
 here are the rules that involve several keys (motion and shape, the step and the
 mask's reach, the footprint's rays and the walls, the physics step and the robot's
-speeds) and the strict bounds a key's inclusive ``min`` cannot say (> 0, 64 bits).
-Each broken rule names its keys and, where a bundled config does what was meant, that
-config.
+speeds, the scanner and the walls) and the strict bounds a key's inclusive ``min``
+cannot say (> 0, 64 bits). Each broken rule names its keys and, where a bundled config
+does what was meant, that config. The simulator, given a bare robot config, checks the
+same rules once (:func:`check_robot`), and no rule again.
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-from pcnav.config.bundled import urdf_dimensions
-from pcnav.config.loading import Config, register_rules
-from pcnav.config.schema import STEP_SLACK, RobotConfig
+from pcnav.config.bundled import scanner_mount, urdf_dimensions
+from pcnav.config.loading import RULES, Config, register_rules
+from pcnav.config.schema import STEP_SLACK, RobotConfig, ScanMatchConfig, ScannerConfig
 from pcnav.config.strategies import STRATEGIES
+from pcnav.errors import ConfigError
 from pcnav.geometry import Footprint
 
 INT64_MAX = 2**63 - 1
@@ -30,6 +32,9 @@ DYNAMIC_POSITIVE = ("wheel_torque", "max_speed", "max_acceleration", "max_turn_r
 """[robot] keys dynamic motion needs > 0: at 0 the wheels never move, or never stop."""
 
 SET_BODY = "--set robot.shape='\"body\"'"
+
+ROBOT_SECTIONS = ("robot", "scanner", "scan_match")
+"""The sections the simulator is given (:func:`check_robot`)."""
 
 
 def footprint_of(robot: RobotConfig) -> Footprint:
@@ -46,6 +51,20 @@ def footprint_of(robot: RobotConfig) -> Footprint:
         return Footprint(radius=0.0, clearance=robot.margin, rays=1)
     return Footprint(radius=robot.body_radius + robot.side_margin,
                      clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)
+
+
+def check_robot(robot: RobotConfig, scanner: ScannerConfig | None = None,
+                scan_match: ScanMatchConfig | None = None) -> None:
+    """Raise a one-line ConfigError for the first rule a bare robot config (with the
+    scanner's and the scan matcher's settings; default: their defaults) breaks: every
+    rule of :data:`RULES` whose keys all lie in those sections, as a loaded config is
+    checked. A rule that also involves another section (world.wall_thickness) is checked
+    where the whole config is."""
+    cfg = Config(robot=robot, scanner=scanner or ScannerConfig(),
+                 scan_match=scan_match or ScanMatchConfig())
+    for keys, reason in (broken for check in RULES for broken in check(cfg)):
+        if all(key.partition(".")[0] in ROBOT_SECTIONS for key in keys):
+            raise ConfigError(f"robot config: {', '.join(keys)}: {reason}")
 
 
 @register_rules
@@ -115,6 +134,12 @@ def _scanner_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
                "must be > 0 (a std of 0 would ignore the scan)")
     reach = (STEP_SLACK - 1.0) * cfg.robot.step
     scanning = "scan_match" in {cfg.robot.localization, *cfg.robot.localizations}
+    height = urdf_dimensions()[0] + scanner_mount()[2] if scanning else 0.0
+    if scanning and not 0.0 < height < cfg.robot.wall_height:
+        yield (("robot.wall_height", "robot.localization"), "the scanner's beams run "
+               f"{height:g} m above the floor (the URDF's wheel radius and scanner frame), "
+               f"so scan matching needs walls taller: robot.wall_height must be > {height:g} "
+               f"m, not {cfg.robot.wall_height:g}")
     if scanning and match.max_correction > reach + 1e-12:
         yield (("scan_match.max_correction", "robot.step"), "a believed step may exceed a "
                f"step by {STEP_SLACK - 1.0:g} steps at most (the path matrix's reach): "

@@ -19,13 +19,10 @@ the believed position at most ``max_correction`` per action.
 from __future__ import annotations
 
 import math
-from functools import cache
-from pathlib import Path
-from xml.etree import ElementTree
 
 import numpy as np
 
-from pcnav.config import ScanMatchConfig, ScannerConfig, urdf_path
+from pcnav.config import ScanMatchConfig, ScannerConfig
 from pcnav.errors import ConfigError
 from pcnav.sim.scan_match import COARSE, EdgeGrid, Match
 from pcnav.sim.scene import WALL_GROUP, BulletClient
@@ -36,20 +33,6 @@ HEADING_STEP = 10.0
 MIN_SCAN_STD = 0.002
 """The scan's std in the prior's weight is at least this (m): a noiseless scanner does
 not make the prior weightless."""
-
-
-@cache
-def scanner_mount(path: Path | None = None) -> tuple[float, float, float]:
-    """The scanner frame's position (x ahead, y left, z up; m) relative to the base frame
-    (the axle centre, at axle height) in the URDF at ``path`` (default: the robot's):
-    its ``<sensor name="scanner">`` element's origin."""
-    robot = ElementTree.parse(path or urdf_path()).getroot()
-    sensor = robot.find("sensor[@name='scanner']/origin")
-    if sensor is None:
-        raise ConfigError(f"{path or urdf_path()}: the robot has no <sensor name='scanner'> "
-                          "frame, so robot.localization = 'scan_match' cannot scan")
-    x, y, z = (float(v) for v in sensor.get("xyz").split())
-    return x, y, z
 
 
 def beam_angles(scanner: ScannerConfig) -> np.ndarray:

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from pcnav.config import RobotConfig, urdf_dimensions, urdf_path
-from pcnav.errors import ConfigError, PcnavError
+from pcnav.errors import PcnavError
 from pcnav.geometry import HEADINGS
 from pcnav.sim.scene import (
     FLOOR_GROUP,
@@ -119,10 +119,6 @@ class DynamicRobot:
                   for j in range(client.getNumJoints(self.body))}
         self.wheels = [joints["left_wheel_joint"], joints["right_wheel_joint"]]
         self.wheel_radius, self.axle_length, self.body_radius = urdf_dimensions(urdf_path())
-        if robot.shape != "body" or robot.body_radius < self.body_radius - 1e-12:
-            raise ConfigError(f"robot: dynamic motion drives the URDF body of radius "
-                              f"{self.body_radius:g} m; it needs shape = 'body' and "
-                              f"body_radius >= {self.body_radius:g}")
         # The base's pose in PyBullet is its centre of mass; the robot's pose is its axle.
         self._com = client.getDynamicsInfo(self.body, -1)[3]
         for link in range(-1, client.getNumJoints(self.body)):
@@ -302,9 +298,6 @@ class KinematicRobot:
     noisy = False
 
     def __init__(self, client: BulletClient, scene: Scene, robot: RobotConfig):
-        if robot.wheel_slip > 0.0 or robot.encoder_noise > 0.0:
-            raise ConfigError("robot: wheel_slip and encoder_noise need motion = 'dynamic' "
-                              "(the kinematic robot moves exactly and has no wheels)")
         self.client, self.scene, self.cfg = client, scene, robot
         radius = robot.body_radius if robot.shape == "body" else 0.0
         if radius > 0.0:

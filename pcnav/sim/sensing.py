@@ -20,7 +20,6 @@ from __future__ import annotations
 import numpy as np
 
 from pcnav.config import RobotConfig, footprint_of
-from pcnav.errors import ConfigError
 from pcnav.geometry import action_mask
 from pcnav.sim.scene import WALL_GROUP, BulletClient
 
@@ -36,12 +35,6 @@ class RaySensor:
         self.footprint = footprint_of(robot)
         self.step = robot.step
         self.range = robot.ray_range
-        if self.range <= robot.step + self.footprint.clearance:
-            raise ConfigError(f"robot.ray_range: must exceed step + clearance "
-                              f"({robot.step + self.footprint.clearance:g} m), not {self.range!r}")
-        if not 0.0 < robot.sensor_height < robot.wall_height:
-            raise ConfigError(f"robot.sensor_height: must lie between the floor and "
-                              f"wall_height ({robot.wall_height:g} m), not {robot.sensor_height!r}")
         origins, directions = self.footprint.rays_at(np.zeros(2))
         z = np.full((len(origins), 1), robot.sensor_height)
         self._from = np.hstack([origins, z])                                  # (8R, 3)

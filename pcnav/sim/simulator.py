@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcnav.config import RobotConfig, ScanMatchConfig, ScannerConfig
-from pcnav.errors import ConfigError, PcnavError
+from pcnav.config import RobotConfig, ScanMatchConfig, ScannerConfig, check_robot, scanner_mount
+from pcnav.errors import PcnavError
 from pcnav.geometry import action_mask
 from pcnav.sim.localization import (
     RangeScanner,
     ScanMatcher,
     check_scanner_range,
-    scanner_mount,
 )
 from pcnav.sim.robot import DynamicRobot, KinematicRobot, wrap
 from pcnav.sim.scan_match import Match
@@ -44,6 +43,7 @@ class Simulator:
     def __init__(self, world: World, robot: RobotConfig, *,
                  scanner: ScannerConfig | None = None, scan_match: ScanMatchConfig | None = None,
                  gui: bool = False):
+        check_robot(robot, scanner, scan_match)  # the config's rules, once: none is checked below
         self.config = robot
         self.scanner: RangeScanner | None = None
         self.matcher: ScanMatcher | None = None
@@ -56,10 +56,6 @@ class Simulator:
             self.scene.load_world(world)
             motion = DynamicRobot if robot.motion == "dynamic" else KinematicRobot
             self.robot = motion(self.client, self.scene, robot)
-            if robot.localization != "odometry" and not isinstance(self.robot, DynamicRobot):
-                raise ConfigError(f"robot.localization: '{robot.localization}' corrects the "
-                                  "odometry of the wheeled robot; it needs robot.motion = "
-                                  "'dynamic'")
             if robot.localization == "scan_match":
                 self._mount_scanner(scanner or ScannerConfig(), scan_match or ScanMatchConfig())
                 self._load_map(world)
@@ -72,10 +68,6 @@ class Simulator:
 
     def _mount_scanner(self, scanner: ScannerConfig, scan_match: ScanMatchConfig) -> None:
         mount = scanner_mount()
-        height = self.robot.wheel_radius + mount[2]
-        if not 0.0 < height < self.config.wall_height:
-            raise ConfigError(f"robot.wall_height: the scanner's beams run {height:g} m above "
-                              f"the floor, above walls of {self.config.wall_height:g} m")
         self.scanner = RangeScanner(self.client, scanner, mount, self.robot.wheel_radius)
         self.matcher = ScanMatcher(scan_match, scanner, mount)
 
