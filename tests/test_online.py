@@ -59,6 +59,7 @@ CASES = {
                                       {"familiarity": True}),
     "footprint inhibitor, body": ({"inhibitor": "footprint"}, {"shape": "body"}),
     "johnson-redish": ({}, {"rule": "johnson-redish"}),
+    "line-of-sight fields": ({}, {"fields": "line_of_sight"}),
 }
 
 
@@ -74,8 +75,10 @@ def episodes(simulators, learning: dict, other: dict, compiled: bool):
     """Three episodes of 400 actions with one learner (V and Q carried over, some learned
     away from zero by hand so the policy is not uniform); returns what they left."""
     shape = other.get("shape", "point")
-    cfg = Config().replace("learning", **learning).replace("robot", shape=shape)
-    cells = PlaceCells.uniform(cfg.place_cells, WORLD.arena)
+    cfg = Config().replace("learning", **learning).replace("robot", shape=shape) \
+        .replace("place_cells", fields=other.get("fields", "disc"))
+    cells = PlaceCells.for_world(cfg.place_cells, WORLD)
+    assert cells.line_of_sight == ("fields" in other)
     learner = ActorCritic(len(cells), cfg.learning)
     rng = np.random.default_rng(11)
     learner.Q[:] = rng.normal(0.0, 2.0, learner.Q.shape)

@@ -69,6 +69,11 @@ class PlaceCellConfig:
         "grid over 2.2 m x 3.0 m, 0.1158 m x 0.1111 m", min=0.0)
     radius: float = param(0.16, "uniform grid: field radius of every cell (m)", min=0.0)
     alpha: float = param(0.001, "unnormalised activation at the field border", min=0.0, max=1.0)
+    fields: Literal["disc", "line_of_sight"] = param(
+        "disc", "'disc': a field covers its whole disc, through walls too (the paper); "
+        "'line_of_sight': a cell is silent wherever a wall of the map stands between its "
+        "centre and the robot, so no value or preference reaches through a wall (a cell "
+        "centred inside a wall is never active)")
 
 
 @dataclass(frozen=True)

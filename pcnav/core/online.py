@@ -25,7 +25,7 @@ from pcnav.core import numpy_arithmetic as arith
 from pcnav.core.actor_critic import N_ACTIONS, ActorCritic, Familiarity, momentum_weights
 from pcnav.core.numpy_arithmetic import ARCTAN, EXP, dot, pairwise_sum, ufunc, vector_matrix
 from pcnav.core.path_matrix import PathMatrix, too_long_step
-from pcnav.core.place_cells import PlaceCells
+from pcnav.core.place_cells import PlaceCells, sees
 
 
 class ReferenceStep:
@@ -79,7 +79,7 @@ class CompiledStep:
         self.learner, self.path_matrix = learner, path_matrix
         self.grid = (cells.centres, cells.radii, cells._order, cells._bin_ptr,
                      np.array([*cells._origin, cells._bin, cells._log_alpha]),
-                     np.asarray(cells._shape, dtype=np.int64))
+                     np.asarray(cells._shape, dtype=np.int64), *cells.occluders)
         width = int(np.diff(cells._bin_ptr).max()) * 9
         self.idx = np.zeros((3, width), dtype=np.int64)
         self.raw = np.zeros((3, width))
@@ -138,8 +138,8 @@ class CompiledStep:
 
 
 @numba.njit(cache=True)
-def _activations(addresses, centres, radii, order, bin_ptr, grid, shape, x, y, idx, raw, p,
-                 count, row, scratch, pointers):
+def _activations(addresses, centres, radii, order, bin_ptr, grid, shape, wall_ptr, wall_index,
+                 boxes, x, y, idx, raw, p, count, row, scratch, pointers):
     """PlaceCells.activations at (x, y) into idx, raw, p; count[row] = their length."""
     ox, oy, width, log_alpha = grid[0], grid[1], grid[2], grid[3]
     bx = np.int64(np.floor((x - ox) / width))
@@ -159,7 +159,7 @@ def _activations(addresses, centres, radii, order, bin_ptr, grid, shape, x, y, i
         dx, dy = centres[i, 0] - x, centres[i, 1] - y
         d2 = dx * dx + dy * dy
         r2 = radii[i] * radii[i]
-        if d2 < r2:
+        if d2 < r2 and sees(wall_ptr, wall_index, boxes, i, centres[i, 0], centres[i, 1], x, y):
             idx[k] = i
             scratch[k] = log_alpha * d2 / r2
             k += 1
@@ -264,13 +264,13 @@ def _find(indptr, indices, i, j):
 
 @numba.njit(cache=True)
 def _learn(xy, action, reward, terminal, addresses, centres, radii, order, bin_ptr, grid, shape,
-           V, Q, indptr, indices, inhibitor, values, idx, raw, p, count, pi, params, flags,
-           scratch, places, pointers):
+           wall_ptr, wall_index, boxes, V, Q, indptr, indices, inhibitor, values, idx, raw, p,
+           count, pi, params, flags, scratch, places, pointers):
     """ReferenceStep.learn: activations at xy, TD(0) and path-matrix updates, then the
     state shifts (previous <- current <- next). Returns -1, or (path matrix unchanged) the
     first pair i * N + j farther apart than the path matrix allows."""
-    _activations(addresses, centres, radii, order, bin_ptr, grid, shape, xy[0], xy[1], idx[2],
-                 raw[2], p[2], count, 2, scratch, pointers)
+    _activations(addresses, centres, radii, order, bin_ptr, grid, shape, wall_ptr, wall_index,
+                 boxes, xy[0], xy[1], idx[2], raw[2], p[2], count, 2, scratch, pointers)
     k0, k1 = count[1], count[2]
     i0, p0, r0, i1, p1, r1 = idx[1], p[1], raw[1], idx[2], p[2], raw[2]
     # the path matrix first (nothing changes if it refuses the step)

@@ -9,6 +9,10 @@ d = |x - c_i|, its unnormalised activation is
 P_i = P'_i / sum_k P'_k. Activations are returned sparsely (indices of the active
 cells and their values), found through a grid index whose bins are as wide as the
 largest radius, so that a lookup reads 3 x 3 bins instead of every cell.
+
+Line-of-sight fields (``place_cells.fields = "line_of_sight"``, docs/model.md section
+2): P'_i = 0 also where a wall box meets the segment from c_i to x, so no field reaches
+through a wall; each cell keeps the list of walls that come within its radius.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import math
 from pathlib import Path
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from scipy.spatial import QhullError, Voronoi, cKDTree
 
@@ -72,10 +77,13 @@ class PlaceCells:
     """A fixed layout of N place cells with Gaussian-like fields of finite radius.
 
     centres: (N, 2) metres; radii: (N,) metres, > 0; alpha: activation at the
-    field border, 0 < alpha <= 1. Treat instances as immutable.
+    field border, 0 < alpha <= 1. walls: None (disc fields), or (K, 4) wall segments
+    (m), each a box ``wall_thickness`` wide, that fields do not see through
+    (line-of-sight fields). Treat instances as immutable.
     """
 
-    def __init__(self, centres: np.ndarray, radii: np.ndarray, alpha: float):
+    def __init__(self, centres: np.ndarray, radii: np.ndarray, alpha: float,
+                 walls: np.ndarray | None = None, wall_thickness: float = 0.0):
         centres = np.array(centres, dtype=float).reshape(-1, 2)
         radii = np.array(radii, dtype=float).reshape(-1)
         if len(centres) == 0:
@@ -91,6 +99,7 @@ class PlaceCells:
         self.alpha = float(alpha)
         self._log_alpha = math.log(self.alpha)
         self._build_grid()
+        self._build_occluders(walls, wall_thickness)
         self._centre_table: CentreActivations | None = None
 
     def __len__(self) -> int:
@@ -98,8 +107,8 @@ class PlaceCells:
 
     # ------------------------------------------------------------------ layouts
     @classmethod
-    def uniform(cls, cfg: PlaceCellConfig,
-                arena: tuple[float, float, float, float]) -> PlaceCells:
+    def uniform(cls, cfg: PlaceCellConfig, arena: tuple[float, float, float, float],
+                walls: np.ndarray | None = None, wall_thickness: float = 0.0) -> PlaceCells:
         """The columns x rows grid covering the arena, borders included
         (:func:`uniform_shape`: the paper's 20 x 28 in its 2.2 m x 3.0 m arena, its
         spacing in any other).
@@ -113,11 +122,13 @@ class PlaceCells:
         y = np.linspace(ymin, ymax, rows)
         gx, gy = np.meshgrid(x, y)
         centres = np.stack([gx.ravel(), gy.ravel()], axis=1)
-        return cls(centres, np.full(len(centres), cfg.radius), cfg.alpha)
+        return cls(centres, np.full(len(centres), cfg.radius), cfg.alpha, walls, wall_thickness)
 
     @classmethod
-    def from_csv(cls, path: str | Path, alpha: float) -> PlaceCells:
-        """Read a layout from a CSV file with header ``x,y,r`` and one cell per line (m).
+    def from_csv(cls, path: str | Path, alpha: float, walls: np.ndarray | None = None,
+                 wall_thickness: float = 0.0) -> PlaceCells:
+        """Read a layout from a CSV file with header ``x,y,r`` and one cell per line (m);
+        walls, wall_thickness: as for the constructor.
 
         Blank lines are skipped. A malformed file raises PlaceCellError naming the
         file, the line and the reason.
@@ -152,18 +163,23 @@ class PlaceCells:
         if not values:
             raise PlaceCellError(f"{path}: no cells after the header")
         data = np.array(values)
-        return cls(data[:, :2], data[:, 2], alpha)
+        return cls(data[:, :2], data[:, 2], alpha, walls, wall_thickness)
 
     @classmethod
     def from_config(cls, cfg: PlaceCellConfig, arena: tuple[float, float, float, float],
-                    base_dir: Path | None = None) -> PlaceCells:
-        """``cfg.layout == 'uniform'``: the grid; otherwise a CSV path, relative to base_dir."""
+                    base_dir: Path | None = None, walls: np.ndarray | None = None,
+                    wall_thickness: float = 0.0) -> PlaceCells:
+        """``cfg.layout == 'uniform'``: the grid; otherwise a CSV path, relative to base_dir.
+        walls, wall_thickness: the walls line-of-sight fields do not see through (used
+        only when ``cfg.fields == 'line_of_sight'``)."""
+        if cfg.fields != "line_of_sight":
+            walls = None
         if cfg.layout == "uniform":
-            return cls.uniform(cfg, arena)
+            return cls.uniform(cfg, arena, walls, wall_thickness)
         path = Path(cfg.layout)
         if base_dir is not None and not path.is_absolute():
             path = Path(base_dir) / path
-        return cls.from_csv(path, cfg.alpha)
+        return cls.from_csv(path, cfg.alpha, walls, wall_thickness)
 
     @classmethod
     def for_world(cls, cfg: PlaceCellConfig, world) -> PlaceCells:
@@ -171,13 +187,21 @@ class PlaceCells:
         layout (``world.place_cells``, a CSV path) uses that one when the config asks for
         the uniform grid. A CSV path of the config is relative to the world's file.
 
-        world: anything with ``arena``, ``place_cells`` and ``source``, as
+        Line-of-sight fields do not see through the walls of the robot's map (its
+        interior walls; the arena's sides, on which the grid's outer cells are centred,
+        bound every position anyway).
+
+        world: anything with ``arena``, ``place_cells`` and ``source`` (and for
+        line-of-sight fields ``map_walls()`` and ``wall_thickness``), as
         :class:`pcnav.sim.world.World`.
         """
         if cfg.layout == "uniform" and world.place_cells:
             cfg = dataclasses.replace(cfg, layout=world.place_cells)
         base_dir = Path(world.source).parent if world.source else None
-        return cls.from_config(cfg, world.arena, base_dir=base_dir)
+        if cfg.fields != "line_of_sight":
+            return cls.from_config(cfg, world.arena, base_dir=base_dir)
+        return cls.from_config(cfg, world.arena, base_dir=base_dir, walls=world.map_walls(),
+                               wall_thickness=world.wall_thickness)
 
     # -------------------------------------------------------------- activations
     def _build_grid(self) -> None:
@@ -189,6 +213,31 @@ class PlaceCells:
         flat = cell_bins[:, 1] * self._shape[0] + cell_bins[:, 0]
         self._order = np.argsort(flat, kind="stable")
         self._bin_ptr = np.searchsorted(flat[self._order], np.arange(self._shape.prod() + 1))
+
+    def _build_occluders(self, walls: np.ndarray | None, thickness: float) -> None:
+        """Per cell, the walls whose box comes within its radius, in compressed rows:
+        cell i's are ``boxes[wall_index[wall_ptr[i]:wall_ptr[i + 1]]]``, each box a row
+        (centre x, y, unit direction x, y, half length, half thickness) in m."""
+        self.line_of_sight = walls is not None
+        walls = np.zeros((0, 4)) if walls is None else np.asarray(walls, float).reshape(-1, 4)
+        d = walls[:, 2:] - walls[:, :2]
+        length = np.linalg.norm(d, axis=1)
+        u = np.where(length[:, None] > 0, d / np.maximum(length, 1e-300)[:, None], [1.0, 0.0])
+        self._boxes = np.column_stack([(walls[:, :2] + walls[:, 2:]) / 2, u, length / 2,
+                                       np.full(len(walls), thickness / 2)])
+        near = [np.flatnonzero(wall_distances(self.centres, w, thickness) < self.radii)
+                for w in walls]
+        cells = np.concatenate([n for n in near] + [_EMPTY_INDEX])
+        index = np.concatenate([np.full(len(n), k) for k, n in enumerate(near)] + [_EMPTY_INDEX])
+        order = np.argsort(cells, kind="stable")
+        self._wall_index = index[order].astype(np.int64)
+        self._wall_ptr = np.searchsorted(cells[order], np.arange(len(self) + 1)).astype(np.int64)
+
+    @property
+    def occluders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(wall_ptr (N + 1,), wall_index, boxes (K, 6)): see :meth:`_build_occluders`;
+        no walls for disc fields."""
+        return self._wall_ptr, self._wall_index, self._boxes
 
     def _candidates(self, xy: np.ndarray) -> np.ndarray:
         """Cells in the 3 x 3 bins around xy: every cell whose field can contain xy."""
@@ -216,6 +265,11 @@ class PlaceCells:
         if not inside.any():
             return _EMPTY_INDEX, _EMPTY_VALUES, _EMPTY_VALUES
         idx, d2, r2 = idx[inside], d2[inside], r2[inside]
+        if self.line_of_sight:
+            seen = cells_see(*self.occluders, self.centres, idx, xy[0], xy[1])
+            if not seen.any():
+                return _EMPTY_INDEX, _EMPTY_VALUES, _EMPTY_VALUES
+            idx, d2, r2 = idx[seen], d2[seen], r2[seen]
         raw = np.exp(self._log_alpha * d2 / r2)
         return idx, raw, raw / raw.sum()
 
@@ -233,19 +287,61 @@ class PlaceCells:
         return self._centre_table
 
     def fields_containing(self, xy) -> np.ndarray:
-        """(N,) bool: whether each cell's field contains xy (|xy - c_i| < r_i)."""
+        """(N,) bool: whether each cell's field contains xy (|xy - c_i| < r_i, and for
+        line-of-sight fields no wall between c_i and xy)."""
         xy = np.asarray(xy, dtype=float).reshape(2)
-        return ((self.centres - xy) ** 2).sum(axis=1) < self.radii ** 2
+        inside = ((self.centres - xy) ** 2).sum(axis=1) < self.radii ** 2
+        if self.line_of_sight:
+            idx = np.flatnonzero(inside)
+            inside[idx] = cells_see(*self.occluders, self.centres, idx, xy[0], xy[1])
+        return inside
+
+
+@numba.njit(cache=True)
+def sees(wall_ptr, wall_index, boxes, i, cx, cy, x, y) -> bool:
+    """Whether no wall box near cell i meets the segment (cx, cy) -> (x, y) (m): the
+    segment clipped to each box in the box's frame (Liang-Barsky); touching counts."""
+    dx, dy = x - cx, y - cy
+    for n in range(wall_ptr[i], wall_ptr[i + 1]):
+        bx, by, ux, uy, half_length, half_thickness = boxes[wall_index[n]]
+        along, across = (cx - bx) * ux + (cy - by) * uy, (cy - by) * ux - (cx - bx) * uy
+        d_along, d_across = dx * ux + dy * uy, dy * ux - dx * uy
+        t0, t1 = 0.0, 1.0
+        for p, q in ((-d_along, along + half_length), (d_along, half_length - along),
+                     (-d_across, across + half_thickness), (d_across, half_thickness - across)):
+            if p == 0.0:
+                if q < 0.0:
+                    t0, t1 = 1.0, 0.0  # parallel to this side and outside it: no contact
+            elif p < 0.0:
+                t0 = max(t0, q / p)
+            else:
+                t1 = min(t1, q / p)
+        if t0 <= t1:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def cells_see(wall_ptr, wall_index, boxes, centres, idx, x, y) -> np.ndarray:
+    """(k,) bool: :func:`sees` for each cell of idx (k,) at (x, y) (m)."""
+    seen = np.ones(len(idx), dtype=np.bool_)
+    for n in range(len(idx)):
+        i = idx[n]
+        seen[n] = sees(wall_ptr, wall_index, boxes, i, centres[i, 0], centres[i, 1], x, y)
+    return seen
 
 
 def uncovered_spot(cells: PlaceCells, world) -> tuple[np.ndarray, float] | None:
     """The free point of ``world`` farthest outside every field, and how far outside the
     nearest field's border it lies (m, >= 0: activations there are alpha at most), or
-    None where every free point lies inside some field (d < r).
+    None where every free point lies inside some field (d < r). With line-of-sight
+    fields, a point inside fields that all lie behind walls counts as uncovered, 0 m
+    outside (when no point lies farther out).
 
     Free: inside the arena and outside every wall box. Looked for on a COVERAGE_GRID
     grid and at the corners of the centres' Voronoi diagram. world: anything with
-    ``arena``, ``segments()`` and ``wall_thickness``, as :class:`pcnav.sim.world.World`.
+    ``arena``, ``segments()``, ``map_walls()`` and ``wall_thickness``, as
+    :class:`pcnav.sim.world.World`.
     """
     xmin, xmax, ymin, ymax = world.arena
     gx, gy = np.meshgrid(np.arange(xmin, xmax + COVERAGE_GRID / 2, COVERAGE_GRID),
@@ -261,10 +357,14 @@ def uncovered_spot(cells: PlaceCells, world) -> tuple[np.ndarray, float] | None:
     dist, idx = tree.query(points, k=min(16, len(cells)))
     dist, idx = dist.reshape(len(points), -1), idx.reshape(len(points), -1)
     outside = (dist - cells.radii[idx]).min(axis=1)
+    if cells.line_of_sight:  # inside fields, but are they all behind walls?
+        near = np.flatnonzero((outside < 0) & (wall_distances(
+            points, world.map_walls(), world.wall_thickness) < cells.radii.max()))
+        blind = [k for k in near if cells.activations(points[k])[0].size == 0]
+        outside[blind] = 0.0
     points, outside = points[outside >= 0], outside[outside >= 0]
     # Fields beyond the 16 nearest may reach a point all those miss: ask them all.
-    reach = [np.flatnonzero(((cells.centres - p) ** 2).sum(axis=1) < cells.radii ** 2).size == 0
-             for p in points]
+    reach = [not cells.fields_containing(p).any() for p in points]
     points, outside = points[reach], outside[reach]
     free = wall_distances(points, world.segments(), world.wall_thickness) > 0.0
     if not free.any():

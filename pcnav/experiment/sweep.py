@@ -130,8 +130,9 @@ def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
             "place_cells.spacing at any arena size)")
         raise ConfigError(f"{where}: the place cells leave free space of {world.name} that no "
                           f"field reaches above its border activation (place_cells.alpha): "
-                          f"the largest spot is at ({x:.3f}, {y:.3f}), {depth * 1000:.1f} mm "
-                          f"beyond every field{grid}")
+                          f"the largest spot is at ({x:.3f}, {y:.3f}), " + (
+                              f"{depth * 1000:.1f} mm beyond every field" if depth > 0 else
+                              "where every field lies behind a wall") + grid)
 
 
 MAX_CELL_PAIRS = 2_000_000
