@@ -5,7 +5,8 @@ A config with ``[protocol] kind = "detours"`` runs the Fig. 4 experiment instead
 
 Flags map onto config keys (checked like values in the file): ``--trials`` ->
 protocol.trials, ``--world`` (repeatable, replaces the list) -> protocol.worlds,
-``--budget`` (repeatable, replaces the list) -> protocol.budgets, ``--motion`` ->
+``--budget`` (repeatable, replaces the list) -> protocol.budgets (and
+protocol.budget_scale = "fixed": every world replays it as given), ``--motion`` ->
 robot.motion, ``--seed`` -> protocol.seed. They are applied after every ``--set``.
 """
 
@@ -33,7 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "bundled one, e.g. M104 (repeatable; replaces protocol.worlds)")
     parser.add_argument("--budget", action="append", metavar="B",
                         help="replay events between episodes, e.g. 16e6 (repeatable; "
-                             "replaces protocol.budgets)")
+                             "replaces protocol.budgets and sets protocol.budget_scale = "
+                             "'fixed': every world replays B as given, whatever its place "
+                             "cells)")
     parser.add_argument("--motion", metavar="{kinematic,dynamic}",
                         help="how the robot moves (robot.motion)")
     parser.add_argument("--seed", help="experiment seed (protocol.seed)")
@@ -61,8 +64,9 @@ def flag_overrides(args: argparse.Namespace) -> list:
         overrides.append(("protocol", "worlds", [str(world_file(w).resolve()) for w in args.world],
                           " ".join(f"--world {w}" for w in args.world)))
     if args.budget:
-        overrides.append(("protocol", "budgets", [parse_budget(b) for b in args.budget],
-                          " ".join(f"--budget {b}" for b in args.budget)))
+        given = " ".join(f"--budget {b}" for b in args.budget)
+        overrides.append(("protocol", "budgets", [parse_budget(b) for b in args.budget], given))
+        overrides.append(("protocol", "budget_scale", "fixed", given))
     return overrides
 
 

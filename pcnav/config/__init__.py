@@ -33,8 +33,16 @@ from pcnav.config.loading import (
     section_from_dict,
     study_section,
 )
-from pcnav.config.rules import broken_rules, check_robot, footprint_of
+from pcnav.config.rules import (
+    broken_rules,
+    cap_text,
+    check_robot,
+    episode_cap,
+    footprint_of,
+    world_budget,
+)
 from pcnav.config.schema import (
+    PAPER_PLACE_CELLS,
     STEP_SLACK,
     DetoursConfig,
     LearningConfig,
@@ -50,10 +58,10 @@ from pcnav.config.schema import (
 )
 from pcnav.config.strategies import STRATEGIES, Strategy
 
-__all__ = ["RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECTIONS", "Config", "DetoursConfig",
-           "LearningConfig", "PlaceCellConfig", "ProtocolConfig", "ReplayConfig",
-           "ReplayStrategy", "RobotConfig", "ScanMatchConfig", "ScannerConfig",
-           "Strategy", "WorldConfig", "broken_rules", "check_robot", "check_rules",
-           "config_file", "footprint_of", "from_dict", "load_config", "param",
-           "parse_override", "register_rules", "scanner_mount", "section_from_dict",
-           "study_section", "urdf_dimensions", "urdf_path", "world_file"]
+__all__ = ["PAPER_PLACE_CELLS", "RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECTIONS", "Config",
+           "DetoursConfig", "LearningConfig", "PlaceCellConfig", "ProtocolConfig", "ReplayConfig",
+           "ReplayStrategy", "RobotConfig", "ScanMatchConfig", "ScannerConfig", "Strategy",
+           "WorldConfig", "broken_rules", "cap_text", "check_robot", "check_rules", "config_file",
+           "episode_cap", "footprint_of", "from_dict", "load_config", "param", "parse_override",
+           "register_rules", "scanner_mount", "section_from_dict", "study_section",
+           "urdf_dimensions", "urdf_path", "world_budget", "world_file"]

@@ -1,6 +1,7 @@
 """The rules between config keys, checked whenever a config is loaded, so a config that
 cannot run is refused before anything runs or is written; and what the robot's keys mean
-for its action mask (:func:`footprint_of`).
+for its action mask (:func:`footprint_of`), and what the protocol's keys make of an
+episode's cap and a world's replay budget (:func:`episode_cap`, :func:`world_budget`).
 
 A value alone is checked where its key is declared (type and bounds, pcnav.config.schema);
 here are the rules that involve several keys (motion and shape, the step and the
@@ -18,7 +19,14 @@ from collections.abc import Iterator
 
 from pcnav.config.bundled import scanner_mount, urdf_dimensions
 from pcnav.config.loading import RULES, Config, register_rules
-from pcnav.config.schema import STEP_SLACK, RobotConfig, ScanMatchConfig, ScannerConfig
+from pcnav.config.schema import (
+    PAPER_PLACE_CELLS,
+    STEP_SLACK,
+    ProtocolConfig,
+    RobotConfig,
+    ScanMatchConfig,
+    ScannerConfig,
+)
 from pcnav.config.strategies import STRATEGIES
 from pcnav.errors import ConfigError
 from pcnav.geometry import Footprint
@@ -53,6 +61,31 @@ def footprint_of(robot: RobotConfig) -> Footprint:
                      clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)
 
 
+def episode_cap(protocol: ProtocolConfig, optimum: int) -> int:
+    """The most actions an episode from a start whose optimum is ``optimum`` actions may
+    take: protocol.max_actions, or with protocol.cap_per_optimum > 0
+    max(max_actions, ceil(cap_per_optimum x optimum))."""
+    if protocol.cap_per_optimum <= 0.0:
+        return protocol.max_actions
+    return max(protocol.max_actions, math.ceil(protocol.cap_per_optimum * optimum - 1e-9))
+
+
+def world_budget(protocol: ProtocolConfig, budget: int, cells: int) -> int:
+    """The replay events a world of ``cells`` place cells gets for the listed ``budget``:
+    ``budget`` itself (protocol.budget_scale = 'fixed'), or budget x cells / 560 rounded
+    to the nearest whole event, halves up ('place_cells'; exact in integers)."""
+    if protocol.budget_scale == "fixed":
+        return int(budget)
+    return (2 * int(budget) * int(cells) + PAPER_PLACE_CELLS) // (2 * PAPER_PLACE_CELLS)
+
+
+def cap_text(protocol: ProtocolConfig) -> str:
+    """The cap in words: '4000' or 'max(4000, 75 x the start's optimum)'."""
+    if protocol.cap_per_optimum <= 0.0:
+        return f"{protocol.max_actions}"
+    return f"max({protocol.max_actions}, {protocol.cap_per_optimum:g} x the start's optimum)"
+
+
 def check_robot(robot: RobotConfig, scanner: ScannerConfig | None = None,
                 scan_match: ScanMatchConfig | None = None) -> None:
     """Raise a one-line ConfigError for the first rule a bare robot config (with the
@@ -85,6 +118,10 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
             if value > INT64_MAX:
                 yield ((f"protocol.{key}",),
                        f"{float(value):g} does not fit in 64 bits (at most 2**63 - 1)")
+    if 0.0 < protocol.cap_per_optimum < 1.0:
+        yield (("protocol.cap_per_optimum",), "must be 0 (every episode capped at "
+               "protocol.max_actions) or at least 1 (a cap below a start's optimum would cap "
+               f"every episode from it), not {protocol.cap_per_optimum:g}")
     if dynamic and robot.shape != "body":
         yield (("robot.motion", "robot.shape"), "dynamic motion drives the wheeled robot, which "
                f"needs robot.shape = \"body\": use table1_dynamic, or add {SET_BODY}")

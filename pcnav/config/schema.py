@@ -261,6 +261,11 @@ class ScanMatchConfig:
         min=0.0)
 
 
+PAPER_PLACE_CELLS = 560
+"""The paper's place cells (its 20 x 28 grid over 2.2 m x 3.0 m): what a listed budget
+buys with protocol.budget_scale = 'place_cells'."""
+
+
 @dataclass(frozen=True)
 class ProtocolConfig:
     """Trials, episodes and budgets (docs/model.md section 6)."""
@@ -272,7 +277,20 @@ class ProtocolConfig:
         "world files (pcnav TOML or the authors' XML), relative to the config file")
     budgets: list[int] = param([0, 16_000_000], "replay events between two episodes", min=0)
     trials: int = param(50, "trials per world and budget", min=1)
-    max_actions: int = param(4000, "an episode is capped after this many actions", min=1)
+    max_actions: int = param(4000, "an episode is capped after this many actions (with "
+                             "cap_per_optimum > 0: at least this many)", min=1)
+    cap_per_optimum: float = param(
+        0.0, "0: every episode is capped at max_actions (the paper's fixed cap); > 0 (at "
+        "least 1): an episode from a start whose optimum is M actions is capped at "
+        "max(max_actions, ceil(cap_per_optimum x M)), so the cap follows the world", min=0.0,
+        max=1e6)
+    budget_scale: Literal["fixed", "place_cells"] = param(
+        "fixed", "'fixed': every world replays the budgets as listed (the paper's); "
+        "'place_cells': a listed budget is what the paper's 560 place cells get, and a "
+        "world's budget is it x (its place cells / 560), rounded to whole events (a 4.4 m x "
+        "6.0 m arena of 2,145 cells replays 61,285,714 events for 16e6); trials are planned, "
+        "seeded, stored and reported with the world's budget. 'pcnav run --budget' sets "
+        "'fixed'")
     seed: int = param(0, "experiment seed; each trial's seed derives from it", min=0)
 
 

@@ -25,7 +25,8 @@ from typing import IO, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pcnav.config import Config, world_file
+from pcnav.config import PAPER_PLACE_CELLS, Config, cap_text, world_file
+from pcnav.config.rules import INT64_MAX
 from pcnav.core.place_cells import uncovered_spot, uniform_shape
 from pcnav.errors import ConfigError, critical_section
 from pcnav.experiment.backend import Backend, TrialSpec
@@ -35,7 +36,7 @@ from pcnav.experiment.store import ResultStore
 from pcnav.experiment.trial import Session
 from pcnav.files import check_input_file
 from pcnav.report.progress import advance, progress_bar, redraw_interval
-from pcnav.report.tables import summary_line, table_name, write_table1
+from pcnav.report.tables import format_budget, summary_line, table_name, write_table1
 from pcnav.sim.localization import check_scanner_range
 
 
@@ -48,8 +49,10 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
     Raises ConfigError / WorldError naming ``source`` or the world file: an empty world
     or budget list, a repeated budget or world name, a world file that is missing or
     does not load, a place-cell file that is not a regular file of bounded size, place
-    cells that cover no part of the arena, a protocol.max_actions below a start's
-    optimum, a scanner that cannot see a wall from somewhere in a world.
+    cells that cover no part of the arena, an episode cap (protocol.max_actions, or
+    protocol.cap_per_optimum's) below a start's optimum, budgets that a world's place
+    cells scale (protocol.budget_scale) to the same number of events or past 64 bits, a
+    scanner that cannot see a wall from somewhere in a world.
     """
     protocol = cfg.protocol
     if not protocol.worlds:
@@ -81,12 +84,49 @@ def validate(cfg: Config, source: str = "<config>") -> Session:
         _check_cells(cfg, world, source, partial(session.cells, path))
         if cfg.robot.localization == "scan_match":
             check_scanner_range(world, cfg.scanner, f"{source}: ")
-        optimum = max(session.optimal_actions(path))
-        if protocol.max_actions < optimum:
-            raise ConfigError(f"{source}: protocol.max_actions: {protocol.max_actions} is "
-                              f"below the {optimum} actions of {world.name}'s farthest start "
-                              "(every episode from it would be capped)")
+        _check_caps(cfg, session, path, source)
+        _check_budgets(cfg, session, path, source)
     return session
+
+
+def _check_caps(cfg: Config, session: Session, path: str, source: str) -> None:
+    """Every start's cap (Session.caps) is at least its optimum."""
+    protocol, world = cfg.protocol, session.world(path)
+    short = [(m, k, cap) for k, (m, cap) in enumerate(zip(session.optimal_actions(path),
+                                                           session.caps(path), strict=True))
+             if cap < m]
+    if not short:
+        return
+    optimum, k, cap = max(short)
+    if protocol.cap_per_optimum <= 0.0:
+        raise ConfigError(f"{source}: protocol.max_actions: {protocol.max_actions} is "
+                          f"below the {optimum} actions of {world.name}'s farthest start "
+                          "(every episode from it would be capped)")
+    raise ConfigError(f"{source}: protocol.max_actions, protocol.cap_per_optimum: the cap of "
+                      f"{cap} actions ({cap_text(protocol)}) is below the {optimum} actions "
+                      f"of {world.name}'s start {k + 1} (every episode from it would be capped)")
+
+
+def _check_budgets(cfg: Config, session: Session, path: str, source: str) -> None:
+    """The world's budgets (Session.budgets) are distinct and fit in 64 bits."""
+    protocol = cfg.protocol
+    if protocol.budget_scale == "fixed":
+        return
+    budgets, world = session.budgets(path), session.world(path)
+    scaled = (f"{len(session.cells(path)):,} place cells (protocol.budget_scale = "
+              f"'place_cells': x {len(session.cells(path))}/{PAPER_PLACE_CELLS})")
+    for listed, budget in zip(protocol.budgets, budgets, strict=True):
+        if budget > INT64_MAX:
+            raise ConfigError(f"{source}: protocol.budgets, protocol.budget_scale: "
+                              f"{format_budget(listed)} makes {float(budget):g} events on "
+                              f"{world.name}'s {scaled}, more than 64 bits hold (at most "
+                              "2**63 - 1)")
+    if len(set(budgets)) != len(budgets):
+        same = [format_budget(b) for b, e in zip(protocol.budgets, budgets, strict=True)
+                if budgets.count(e) > 1]
+        raise ConfigError(f"{source}: protocol.budgets, protocol.budget_scale: "
+                          f"{' and '.join(same)} make the same number of events on "
+                          f"{world.name}'s {scaled}")
 
 
 def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
@@ -151,16 +191,21 @@ ONLINE_SECONDS_PER_TRIAL = {"kinematic": 0.05, "dynamic": 10.0}
 """About the least a trial's four online episodes take, by robot.motion (s)."""
 
 
-def warn_if_long(cfg: Config, workers: int) -> float:
+def warn_if_long(cfg: Config, workers: int, specs: Sequence[TrialSpec] | None = None) -> float:
     """Print a warning on stderr when the whole sweep would take more than an hour of
-    computing even if every trial were fast; returns that estimate (s)."""
+    computing even if every trial were fast; returns that estimate (s). specs: the
+    planned trials (:func:`plan`, with each world's budgets); None: every world x listed
+    budget x trial."""
     p = cfg.protocol
-    trials = len(p.worlds) * p.trials
-    seconds = (trials * len(p.budgets) * ONLINE_SECONDS_PER_TRIAL[cfg.robot.motion]
-               + trials * 3 * sum(p.budgets) / REPLAY_EVENTS_PER_SECOND) / workers
+    budgets = ([s.budget for s in specs] if specs is not None
+               else [b for _ in p.worlds for b in p.budgets for _ in range(p.trials)])
+    if not budgets:
+        return 0.0
+    seconds = (len(budgets) * ONLINE_SECONDS_PER_TRIAL[cfg.robot.motion]
+               + 3 * sum(budgets) / REPLAY_EVENTS_PER_SECOND) / workers
     if seconds > 3600:
-        print(f"pcnav: warning: {trials * len(p.budgets):.3g} trials, up to "
-              f"{3 * max(p.budgets):.3g} replay events each: at least "
+        print(f"pcnav: warning: {len(budgets):.3g} trials, up to "
+              f"{3 * max(budgets):.3g} replay events each: at least "
               f"{_duration(seconds)} on {workers} worker(s); Ctrl-C stops, rerunning resumes",
               file=sys.stderr)
     return seconds
@@ -174,11 +219,22 @@ def _duration(seconds: float) -> str:
 
 
 def plan(cfg: Config, session: Session) -> list[TrialSpec]:
-    """Every trial of the config, in order: world (config order), budget, trial index."""
+    """Every trial of the config, in order: world (config order), budget (the world's,
+    Session.budgets, in the order of protocol.budgets), trial index."""
     return [TrialSpec(session.world(path).name, int(budget), trial, path)
             for path in cfg.protocol.worlds
-            for budget in cfg.protocol.budgets
+            for budget in session.budgets(path)
             for trial in range(cfg.protocol.trials)]
+
+
+def budget_note(cfg: Config) -> str:
+    """What a table's RB is when the budgets follow each world (protocol.budget_scale),
+    after the note's 'RB = replay events between two episodes'; else ''."""
+    if cfg.protocol.budget_scale == "fixed":
+        return ""
+    listed = ", ".join(format_budget(b) for b in cfg.protocol.budgets)
+    return (f", each world's own (protocol.budget_scale = 'place_cells': a listed budget x "
+            f"the world's place cells / {PAPER_PLACE_CELLS}; listed: {listed})")
 
 
 # --- the sweep -------------------------------------------------------------------------
@@ -212,8 +268,8 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
     session = validate(cfg, source)
     cfg = session.cfg  # the worlds by their files
     check_out_dir(out_dir)
-    warn_if_long(cfg, workers or (os.cpu_count() or 1))
     specs = plan(cfg, session)
+    warn_if_long(cfg, workers or (os.cpu_count() or 1), specs)
     backend = Backend(cfg, session, workers, scheduler)
     try:
         with output_folder(out_dir), results_folder_lock(out_dir), \
@@ -229,7 +285,8 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
                 left[spec.world, spec.budget] = left.get((spec.world, spec.budget), 0) + 1
             for world, budget in dict.fromkeys((s.world, s.budget) for s in specs):
                 if (world, budget) not in left:
-                    print(_group_line(store, specs, world, budget) + " (stored)", file=stdout)
+                    print(_group_line(store, specs, world, budget, session) + " (stored)",
+                          file=stdout)
             print(f"{len(todo)} of {len(specs)} trials to run on {backend.describe()}; "
                   f"results in {out_dir}", file=stdout, flush=True)
             config = cfg.to_dict()
@@ -244,7 +301,7 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
                             group = (result.world, result.budget)
                             left[group] -= 1
                             if left[group] == 0:
-                                bar.write(_group_line(store, specs, *group), file=stdout)
+                                bar.write(_group_line(store, specs, *group, session), file=stdout)
                             in_flight.finished()
             rows = store.episode_rows(s.key for s in specs)
             names = [session.world(p).name for p in cfg.protocol.worlds]
@@ -252,7 +309,9 @@ def run_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
             experiment = Path(source).stem if Path(source).is_file() else out_dir.name
             table_md, table_csv = write_table1(rows, out_dir, names,
                                                table_name(names, experiment),
-                                               cap=cfg.protocol.max_actions)
+                                               cap=cfg.protocol.max_actions,
+                                               per_optimum=cfg.protocol.cap_per_optimum,
+                                               budget_note=budget_note(cfg))
             pngs = []
             if figures:
                 from pcnav.report.figures import write_figures  # matplotlib only when asked for
@@ -308,9 +367,19 @@ class _TrialsInFlight:
         advance(self.bar)
 
 
-def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budget: int) -> str:
-    keys = [s.key for s in specs if (s.world, s.budget) == (world, budget)]
-    return summary_line(world, budget, store.episode_rows(keys))
+def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budget: int,
+                session: Session) -> str:
+    """The summary line of a world x budget; with budgets that follow the world, the
+    listed budget it comes from."""
+    mine = [s for s in specs if (s.world, s.budget) == (world, budget)]
+    line = summary_line(world, budget, store.episode_rows(s.key for s in mine))
+    protocol = session.cfg.protocol
+    if protocol.budget_scale == "fixed":
+        return line
+    path = mine[0].world_path
+    listed = protocol.budgets[session.budgets(path).index(budget)]
+    return (f"{line} (RB {format_budget(listed)} x {len(session.cells(path))}/"
+            f"{PAPER_PLACE_CELLS} place cells)")
 
 
 def run_variants(variants: dict[str, Config], out_dir: str | Path, *, source: str = "<config>",

@@ -2,10 +2,11 @@
 
 An online episode reads the pose, the action mask, asks the learner for an action,
 executes it and learns online (TD and path matrix) until the goal or the cap. A
-trial is four episodes from starts 1-4 in order, with a replay phase of budget B
-after episodes 1, 2 and 3, and a fresh learner. Each trial's random stream derives
-from (experiment seed, world name, budget, trial index) only, so any trial can be
-rerun alone, in any process, and gives the same result.
+trial is four episodes from starts 1-4 in order, each capped at its start's cap
+(:meth:`Session.caps`), with a replay phase of budget B (the world's,
+:meth:`Session.budgets`) after episodes 1, 2 and 3, and a fresh learner. Each trial's
+random stream derives from (experiment seed, world name, budget, trial index) only, so
+any trial can be rerun alone, in any process, and gives the same result.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from pcnav.config import Config, footprint_of
+from pcnav.config import Config, episode_cap, footprint_of, world_budget
 from pcnav.core import numpy_arithmetic
 from pcnav.core.actor_critic import ActorCritic, Familiarity
 from pcnav.core.experience import ExperienceBuffer
@@ -97,6 +98,22 @@ class Session:
         """Minimum actions M from each start."""
         return [len(p) - 1 for p in self.optimal_paths(path)]
 
+    def caps(self, path: str) -> list[int]:
+        """The most actions an episode from each start may take (pcnav.config.episode_cap:
+        protocol.max_actions, or with protocol.cap_per_optimum > 0 a multiple of the
+        start's optimum, at least max_actions; only then is the world planned)."""
+        protocol = self.cfg.protocol
+        if protocol.cap_per_optimum <= 0.0:
+            return [protocol.max_actions] * len(self.world(path).starts)
+        return [episode_cap(protocol, m) for m in self.optimal_actions(path)]
+
+    def budgets(self, path: str) -> list[int]:
+        """protocol.budgets as this world replays them, in order (pcnav.config.world_budget:
+        as listed, or with protocol.budget_scale = 'place_cells' scaled by the world's
+        place cells / 560): the budgets its trials are planned, seeded and stored with."""
+        cells = len(self.cells(path)) if self.cfg.protocol.budget_scale != "fixed" else 0
+        return [world_budget(self.cfg.protocol, b, cells) for b in self.cfg.protocol.budgets]
+
     def free_actions(self, path: str) -> np.ndarray:
         """(N, 8) bool: the actions free at each place cell's centre, by the mask's rule."""
         if path not in self._free:
@@ -117,7 +134,8 @@ class Session:
         self._simulators.clear()
 
     def run_trial(self, world_path: str, budget: int, trial: int) -> TrialResult:
-        """Run one trial of ``budget`` replay events on the world at ``world_path``."""
+        """Run one trial of ``budget`` replay events (the world's, :meth:`budgets`) on the
+        world at ``world_path``."""
         run = TrialRun(self, world_path, budget, trial)
         world, learner = run.world, run.learner
         optimal = self.optimal_actions(world_path)
@@ -161,11 +179,13 @@ class TrialRun:
     """
 
     def __init__(self, session: Session, world_path: str, budget: int, trial: int):
+        """budget: the world's (:meth:`Session.budgets`), as its trials are stored."""
         self.cfg = session.cfg
         self.world = session.world(world_path)
         self.cells = session.cells(world_path)
         self.sim = session.simulator(world_path)
         self.budget = budget
+        self.caps = session.caps(world_path)
         self.seed_seq = trial_seed(self.cfg.protocol.seed, self.world.name, budget, trial)
         self.rng = np.random.default_rng(self.seed_seq)
         self.sim_rng = noise_rng(self.seed_seq)
@@ -177,9 +197,10 @@ class TrialRun:
         self.free = session.free_actions(world_path) if self.cfg.replay.free_actions else None
 
     def episode(self, k: int) -> dict:
-        """Online episode k (0-based) from start k + 1; returns :func:`run_episode`'s fields."""
+        """Online episode k (0-based) from start k + 1, capped at the start's cap
+        (:meth:`Session.caps`); returns :func:`run_episode`'s fields."""
         return run_episode(self.sim, self.cells, self.learner, self.path_matrix, self.world,
-                           self.world.starts[k], self.cfg.protocol.max_actions, self.rng,
+                           self.world.starts[k], self.caps[k], self.rng,
                            self.experience, sim_rng=self.sim_rng, scan_rng=self.scan_rng,
                            familiarity=Familiarity(len(self.cells)) if self.familiar else None)
 

@@ -95,18 +95,32 @@ def format_budget(budget: int) -> str:
     return f"{budget // 10 ** exponent}e{exponent}"
 
 
-def capped_note(cap: int | None) -> str:
-    """What 'capped' means in a table: an episode stopped at the cap before the goal."""
+def cap_words(cap: int, per_optimum: float = 0.0) -> str:
+    """The cap as a table says it: '4000 actions (protocol.max_actions)', or with
+    ``per_optimum`` > 0 (protocol.cap_per_optimum) 'max(4000, 75 x the start's optimum)
+    actions (...)'."""
+    if per_optimum <= 0.0:
+        return f"{cap} actions (protocol.max_actions)"
+    return (f"max({cap}, {per_optimum:g} x the start's optimum) actions "
+            "(protocol.max_actions, protocol.cap_per_optimum)")
+
+
+def capped_note(cap: int | None, per_optimum: float = 0.0) -> str:
+    """What 'capped' means in a table: an episode stopped at the cap before the goal;
+    cap, per_optimum: as :func:`cap_words`."""
     if cap is None:
         return ""
-    return (f"; capped: episodes stopped at the cap of {cap} actions (protocol.max_actions) "
+    return (f"; capped: episodes stopped at the cap of {cap_words(cap, per_optimum)} "
             "before the goal, their ratio a lower bound")
 
 
-def table1_markdown(summaries: Sequence[dict], cap: int | None = None) -> str:
+def table1_markdown(summaries: Sequence[dict], cap: int | None = None,
+                    per_optimum: float = 0.0, budget_note: str = "") -> str:
     """Table I as markdown: a row per world:start, per budget ours (median, IQR) and,
-    for a budget where the paper reports a value for some row, the paper's; ``cap``:
-    the episodes' step cap, named in the note."""
+    for a budget where the paper reports a value for some row, the paper's; ``cap``,
+    ``per_optimum``: the episodes' step cap (:func:`cap_words`), named in the note;
+    ``budget_note``: what the budgets are, after the note's definition of RB (e.g. how
+    they follow each world)."""
     budgets = sorted({s["budget"] for s in summaries})
     with_paper = {s["budget"] for s in summaries if s["paper"] is not None}
     cells = {(s["world"], s["start"], s["budget"]): s for s in summaries}
@@ -132,7 +146,8 @@ def table1_markdown(summaries: Sequence[dict], cap: int | None = None) -> str:
                 line.append("" if s["paper"] is None else f"{s['paper']:.3f}")
         lines.append("| " + " | ".join(line) + " |")
     note = ("Median extra step ratio A/M - 1 over trials, with its interquartile range; "
-            "RB = replay events between two episodes" + capped_note(cap))
+            "RB = replay events between two episodes" + budget_note
+            + capped_note(cap, per_optimum))
     note += "; 'paper': Table I of Hamilton et al." if with_paper else "."
     return "\n".join(lines) + "\n\n" + note + "\n"
 
@@ -165,13 +180,15 @@ def table_name(worlds: Iterable[str], experiment: str) -> str:
 
 def write_table1(rows: Iterable[dict], out_dir: str | Path,
                  worlds: Sequence[str] | None = None, name: str = "table1",
-                 cap: int | None = None) -> tuple[Path, Path]:
+                 cap: int | None = None, per_optimum: float = 0.0,
+                 budget_note: str = "") -> tuple[Path, Path]:
     """Write NAME.md and NAME.csv (the Table I layout) into ``out_dir``; returns both
-    paths. cap: the episodes' step cap (protocol.max_actions), named in the note."""
+    paths. cap, per_optimum, budget_note: as in :func:`table1_markdown`."""
     out_dir = Path(out_dir)
     summaries = summarize(rows, worlds)
     md_path, csv_path = out_dir / f"{name}.md", out_dir / f"{name}.csv"
-    write_rows(summaries, TABLE_COLUMNS, csv_path, md_path, table1_markdown(summaries, cap))
+    write_rows(summaries, TABLE_COLUMNS, csv_path, md_path,
+               table1_markdown(summaries, cap, per_optimum, budget_note))
     return md_path, csv_path
 
 

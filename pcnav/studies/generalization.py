@@ -26,7 +26,7 @@ from pcnav.config import Config, world_file
 from pcnav.errors import ConfigError, PcnavError
 from pcnav.experiment.store import ResultStore
 from pcnav.experiment.sweep import run_variants
-from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
+from pcnav.report.tables import cap_words, format_budget, group_rows, quartiles, write_rows
 from pcnav.sim.world import load_world
 
 RULES: dict[str, dict[tuple[str, str], object]] = {
@@ -119,10 +119,12 @@ def _summary(rule: str, budget: int, label: str, key, episodes: list[dict]) -> d
             "capped_share": capped / len(episodes), "median": median, "q1": q1, "q3": q3}
 
 
-def generalization_markdown(rows: list[dict], cap: int) -> str:
-    """The table of :func:`generalization_rows`; cap: protocol.max_actions."""
+def generalization_markdown(rows: list[dict], cap: int, per_optimum: float = 0.0) -> str:
+    """The table of :func:`generalization_rows`; cap, per_optimum: protocol.max_actions
+    and protocol.cap_per_optimum."""
     lines = ["Episodes 2-4 of every trial: median extra step ratio [Q1, Q3], and the capped "
-             f"episodes (stopped at the cap of {cap} actions before the goal) out of all, per "
+             f"episodes (stopped at the cap of {cap_words(cap, per_optimum)} before the "
+             "goal) out of all, per "
              "clutter class (wall count x wall length). RB = 0 is run once: the rules differ "
              "only after replay.", "",
              "| rule | RB | clutter class | worlds | episodes | median [Q1, Q3] | capped |",
@@ -185,7 +187,8 @@ def write_generalization(cfg: Config, out_dir: str | Path, rules: list[str]) -> 
         raise PcnavError(f"{out_dir}: no stored results of the rules {', '.join(rules)}")
     paths = [out_dir / f"generalization.{ext}" for ext in ("csv", "md", "png")]
     write_rows(rows, COLUMNS, paths[0], paths[1],
-               generalization_markdown(rows, cfg.protocol.max_actions))
+               generalization_markdown(rows, cfg.protocol.max_actions,
+                                       cfg.protocol.cap_per_optimum))
     fig, _ = plot_generalization(rows)
     save_figure(fig, paths[2])
     return paths
