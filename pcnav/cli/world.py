@@ -3,11 +3,13 @@
 - ``generate --walls N --seed S --out FILE [--name NAME] [--wall-length L | LO:HI]
   [--random-starts N] [--random-goal] [--min-distance D]``: a random valid world
   (docs/model.md section 1), written as pcnav TOML; nothing is written on failure.
-- ``recipe rooms|serpentine|u-trap|large --seed S --out FILE [--scale K] [--walls N]``:
-  a structured valid world (pcnav.sim.recipes), written as pcnav TOML.
-- ``suite --seed S --out DIR``: a whole evaluation suite (every clutter class of
-  :data:`pcnav.sim.worldgen.SUITE_CLASSES`), one TOML file per world and a README.md
-  listing them; nothing is written on failure.
+- ``recipe rooms|serpentine|u-trap|large --seed S --out FILE [--scale K] [--walls N]
+  [--name NAME]``: a structured valid world (pcnav.sim.recipes), written as pcnav TOML.
+- ``suite --seed S --out DIR [--structured [--per-kind N]]``: a whole evaluation suite
+  (every clutter class of :data:`pcnav.sim.worldgen.SUITE_CLASSES`; with
+  ``--structured``, N worlds of every kind of :data:`pcnav.sim.recipes.SUITE_KINDS` at
+  both arena sizes), one TOML file per world and a README.md listing them with the
+  command that remakes each; nothing is written on failure.
 - ``check FILE [--json] [--robot point|body]``: validate a world (pcnav TOML or the
   authors' XML) and print, per start, the minimum number of actions to the goal
   and the Euclidean shortest-path length (a lower bound).
@@ -28,9 +30,10 @@ import sys
 from pathlib import Path
 
 from pcnav.cli.options import add_figure_options, described, figure_output
+from pcnav.cli.world_suite import header, write_suite
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of, world_file
 from pcnav.errors import PcnavError
-from pcnav.files import atomic_path, temporary_name
+from pcnav.files import atomic_path
 from pcnav.geometry import Footprint
 from pcnav.sim.worldgen import MIN_DISTANCE
 
@@ -71,13 +74,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     recipe.add_argument("--walls", type=int, default=None, metavar="N",
                         help="serpentine: walls across (default 4); large: random walls "
                              "(default 20 K^2)")
+    recipe.add_argument("--name", help="world name (default: the recipe's, its scale when "
+                        "not 1 and its seed, e.g. rooms2x2-scale2-seed5)")
     recipe.set_defaults(func=write_recipe)
 
     suite = sub.add_parser("suite", help="write a whole evaluation suite of worlds")
     suite.add_argument("--seed", type=int, required=True,
-                       help="suite seed: world k (from 0) is made with seed 1000 S + k")
+                       help="suite seed: world k (from 0) is made with seed 1000 S + k "
+                            "(--structured: world i of kind and size g, 1000 S + 125 g + i)")
     suite.add_argument("--out", required=True, help="folder to create for the suite")
-    suite.set_defaults(func=write_suite)
+    suite.add_argument("--structured", action="store_true",
+                       help="structured worlds instead of random-wall clutter classes: rooms "
+                            "with doors, serpentines, U traps and random walls at the "
+                            "paper's density, each at 2.2 m x 3.0 m and 4.4 m x 6.0 m")
+    suite.add_argument("--per-kind", type=int, default=None, metavar="N",
+                       help="--structured: worlds per kind and arena size (default 5)")
+    suite.set_defaults(func=write_suite)  # (pcnav.cli.world_suite)
 
     for name, helptext in (("check", "validate a world; print minimum actions per start"),
                            ("plot", "draw a world and its optimal paths to a PNG")):
@@ -142,7 +154,8 @@ def generate(args: argparse.Namespace) -> int:
                                random_starts=args.random_starts, random_goal=args.random_goal,
                                min_distance=args.min_distance, progress=drawn)
         tmp.write_text(to_toml(world, relative_to=out.resolve().parent,
-                               header=_header(_generate_options(args))), encoding="utf-8")
+                               header=header(f"generate {_generate_options(args)}")),
+                       encoding="utf-8")
     print(f"{out}: {world.name}, {len(world.walls)} walls")
     return 0
 
@@ -150,7 +163,7 @@ def generate(args: argparse.Namespace) -> int:
 def write_recipe(args: argparse.Namespace) -> int:
     """One world of a structured recipe (pcnav.sim.recipes), written atomically."""
     from pcnav.sim.recipes import RECIPES
-    from pcnav.sim.world import to_toml
+    from pcnav.sim.world import check_name, to_toml
 
     out = Path(args.out)
     if out.suffix.lower() != ".toml" or out.is_dir():
@@ -159,15 +172,16 @@ def write_recipe(args: argparse.Namespace) -> int:
         raise PcnavError(f"--out {out}: no such folder {out.parent}")
     if args.walls is not None and args.kind not in ("serpentine", "large"):
         raise PcnavError(f"--walls: {args.kind} has no wall count")
+    if args.name is not None:
+        check_name(args.name, "--name")
     options = {k: v for k, v in (("scale", args.scale), ("walls", args.walls)) if v is not None}
     with atomic_path(out) as tmp:
-        world = RECIPES[args.kind](args.seed, **options)
+        world = RECIPES[args.kind](args.seed, **options, name=args.name)
         made = " ".join([args.kind, f"--seed {args.seed}"]
-                        + [f"--{k} {v:g}" for k, v in options.items()])
+                        + [f"--{k} {v:g}" for k, v in options.items()]
+                        + ([f"--name {args.name}"] if args.name else []))
         tmp.write_text(to_toml(world, relative_to=out.resolve().parent,
-                               header=f"pcnav world file, made by: pcnav world recipe {made}\n"
-                               "valid for pcnav's body robot and the point robot"),
-                       encoding="utf-8")
+                               header=header(f"recipe {made}")), encoding="utf-8")
     print(f"{out}: {world.name}, {len(world.walls)} walls")
     return 0
 
@@ -189,11 +203,6 @@ def _generate_options(args: argparse.Namespace) -> str:
     return " ".join(options)
 
 
-def _header(options: str) -> str:
-    return (f"pcnav world file, made by: pcnav world generate {options}\n"
-            "valid for pcnav's body robot and the point robot")
-
-
 def _wall_length(text: str | None) -> tuple[float, float] | None:
     """--wall-length: None, one length L, or a range LO:HI (m)."""
     if text is None:
@@ -206,56 +215,6 @@ def _wall_length(text: str | None) -> tuple[float, float] | None:
         raise PcnavError(f"--wall-length {text!r}: expected a length L or a range LO:HI of "
                          "positive numbers (m)")
     return (ends[0], ends[-1])
-
-
-def write_suite(args: argparse.Namespace) -> int:
-    """Generate every world of the suite into a new folder, atomically."""
-    import shutil
-    import tempfile
-
-    from tqdm import tqdm
-
-    from pcnav.sim.world import save_world
-    from pcnav.sim.worldgen import SUITE_CLASSES, SUITE_WORLDS_PER_CLASS, suite
-
-    out = Path(args.out)
-    if out.exists():
-        raise PcnavError(f"--out {out}: already exists (a suite is written into a new folder)")
-    if not out.resolve().parent.is_dir():
-        raise PcnavError(f"--out {out}: no such folder {out.parent}")
-    members = suite(args.seed)
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=temporary_name(out.name), dir=out.resolve().parent))
-    except OSError as err:
-        raise PcnavError(f"--out {out}: cannot write ({err.strerror})") from None
-    try:
-        rows = []
-        for member in tqdm(members, desc=f"suite seed {args.seed}", unit="world"):
-            world = member.generate()
-            save_world(world, tmp / f"{member.name}.toml", header=_header(member.command()))
-            rows.append(f"| {member.name} | {member.walls} | {member.wall_length:g} | "
-                        f"{'random' if member.random_points else 'the paper' + chr(39) + 's'} "
-                        f"| `pcnav world generate {member.command()}` |")
-        classes = ", ".join("no walls" if n == 0 else f"{n} x {length:g} m"
-                            for n, length in SUITE_CLASSES)
-        (tmp / "README.md").write_text(
-            f"# World suite, seed {args.seed}\n\n"
-            f"Made by `pcnav world suite --seed {args.seed} --out {out.name}`: "
-            f"{len(members)} worlds, {SUITE_WORLDS_PER_CLASS} per clutter class (wall count "
-            f"x wall length: {classes}); in each class the first world has the paper's "
-            "starts and goal, the others four random starts and a random goal (at least "
-            f"{MIN_DISTANCE:g} m apart). Every world is valid for pcnav's body robot and the "
-            "point robot; each line below remakes one world alone.\n\n"
-            "| world | walls | wall length (m) | starts and goal | command |\n"
-            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n", encoding="utf-8")
-        tmp.rename(out)
-    except BaseException as err:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if isinstance(err, OSError):  # (it names the temporary folder, not --out)
-            raise PcnavError(f"--out {out}: cannot write ({err.strerror})") from None
-        raise
-    print(f"{out}: {len(members)} worlds")
-    return 0
 
 
 def _summary(world, footprint: Footprint, step: float) -> dict:
