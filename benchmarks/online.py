@@ -6,7 +6,9 @@ from the starts of a world of 20 random walls (``generate_world(20, seed=0)``), 
 learner carried over, until N actions; the goal ends an episode. Three figures in the
 same run, each the best of R: ``online_actions_per_s`` (the compiled learner step,
 target >= 20,000), ``reference_online_actions_per_s`` (the numpy step, the baseline)
-and ``mask_move_actions_per_s`` (mask + move + pose with no learning: the ceiling).
+and ``mask_move_actions_per_s`` (mask + move + pose with no learning: the ceiling);
+``line_of_sight_online_actions_per_s`` is the compiled step with line-of-sight fields
+(``place_cells.fields``), and ``line_of_sight_cost`` the disc step's rate over it.
 Time is the process's CPU time, as in benchmarks/sim.py.
 """
 
@@ -64,9 +66,12 @@ def mask_move_actions_per_second(world, cfg: Config, n: int) -> float:
 
 def online_figures(world, cfg: Config, actions: int, repeats: int) -> dict:
     """The three figures (best of ``repeats``, interleaved) and their ratios."""
-    rates = {"online": [], "reference_online": [], "mask_move": []}
+    rates = {"online": [], "reference_online": [], "mask_move": [], "line_of_sight_online": []}
+    sight = cfg.replace("place_cells", fields="line_of_sight")
     for _ in range(repeats):
         rates["online"].append(online_actions_per_second(world, cfg, actions, True)[0])
+        rates["line_of_sight_online"].append(
+            online_actions_per_second(world, sight, actions, True)[0])
         rates["reference_online"].append(
             online_actions_per_second(world, cfg, actions, False)[0])
         rates["mask_move"].append(mask_move_actions_per_second(world, cfg, actions))
@@ -75,6 +80,8 @@ def online_figures(world, cfg: Config, actions: int, repeats: int) -> dict:
                                     / best["reference_online_actions_per_s"])
     best["fraction_of_mask_move"] = (best["online_actions_per_s"]
                                      / best["mask_move_actions_per_s"])
+    best["line_of_sight_cost"] = (best["online_actions_per_s"]
+                                  / best["line_of_sight_online_actions_per_s"])
     return best
 
 
