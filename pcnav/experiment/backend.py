@@ -1,8 +1,10 @@
 """Where a sweep's trials run: in this process, a local process pool, or a Dask cluster.
 
-Local workers die with the process that started them, however it ends (SIGKILL,
-SIGHUP, SIGQUIT included): each asks the kernel for a signal when its parent dies
-(Linux's parent-death signal) and, beside it, polls its parent's process id.
+What runs is a :class:`Job`: by default a sweep's trials, each worker with its own
+Session; a study's units that are not trials (compare-rl's PPO runs) are another job
+on the same backend. Local workers die with the process that started them, however it
+ends (SIGKILL, SIGHUP, SIGQUIT included): each asks the kernel for a signal when its
+parent dies (Linux's parent-death signal) and, beside it, polls its parent's process id.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
@@ -89,43 +91,77 @@ def no_named_semaphores() -> None:
     tqdm.set_lock(threading.RLock())
 
 
-_worker_session: Session | None = None
+@dataclass(frozen=True)
+class Job:
+    """What a backend's workers run. ``setup(payload)`` builds a worker's state once per
+    worker process (on Dask: per worker thread and payload); ``run(state, spec)``
+    returns one spec's result. Both are module-level functions (they reach a worker by
+    name); ``payload`` is JSON-able, and so is every spec's part that matters."""
+
+    setup: Callable[[Any], Any]
+    run: Callable[[Any, Any], Any]
+    payload: Any
 
 
-def _init_worker(config: dict[str, Any], parent: int) -> None:
-    """Process-pool initialiser: one Session (one set of PyBullet clients) per process,
-    ending with its ``parent`` and leaving no named semaphore behind when stopped."""
-    global _worker_session
+def _trial_session(config: dict[str, Any]) -> Session:
+    """A worker's state for trials: one Session (one set of PyBullet clients)."""
+    return Session(from_dict(config, "<worker>"))
+
+
+def _run_trial(session: Session, spec: TrialSpec) -> TrialResult:
+    return session.run_trial(spec.world_path, spec.budget, spec.trial)
+
+
+def trial_job(cfg: Config) -> Job:
+    """The trials of ``cfg`` (TrialSpec -> TrialResult)."""
+    return Job(_trial_session, _run_trial, cfg.to_dict())
+
+
+_worker_state: Any = None
+
+
+def _init_worker(setup: Callable[[Any], Any], payload: Any, parent: int) -> None:
+    """Process-pool initialiser: the job's state, once per process, ending with its
+    ``parent`` and leaving no named semaphore behind when stopped."""
+    global _worker_state
     die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers (Ctrl-C)
     signal.signal(signal.SIGHUP, signal.SIG_IGN)  # (a closed terminal): the parent does
     no_named_semaphores()
-    _worker_session = Session(from_dict(config, "<worker>"))
+    _worker_state = setup(payload)
 
 
-def _run_in_worker(world_path: str, budget: int, trial: int) -> TrialResult:
-    return _worker_session.run_trial(world_path, budget, trial)
+def _run_in_worker(run: Callable[[Any, Any], Any], spec: Any) -> Any:
+    return run(_worker_state, spec)
 
 
-_dask_sessions = threading.local()
+_dask_states = threading.local()
 
 
-def _run_on_dask(config_json: str, world_path: str, budget: int, trial: int) -> TrialResult:
-    """A Dask task: one Session per worker thread and config, kept between tasks."""
-    sessions = getattr(_dask_sessions, "by_config", None)
-    if sessions is None:
-        sessions = _dask_sessions.by_config = {}
-    if config_json not in sessions:
-        sessions[config_json] = Session(from_dict(json.loads(config_json), "<dask worker>"))
-    return sessions[config_json].run_trial(world_path, budget, trial)
+def _run_on_dask(setup: Callable[[Any], Any], run: Callable[[Any, Any], Any],
+                 payload_json: str, spec: Any) -> Any:
+    """A Dask task: one state per worker thread, job and payload, kept between tasks."""
+    states = getattr(_dask_states, "by_job", None)
+    if states is None:
+        states = _dask_states.by_job = {}
+    key = (setup.__module__, setup.__qualname__, payload_json)
+    if key not in states:
+        states[key] = setup(json.loads(payload_json))
+    return run(states[key], spec)
 
 
 class Backend:
-    """Where trials run: in this process, a local process pool, or a Dask cluster."""
+    """Where a job's specs run: in this process, a local process pool, or a Dask cluster.
 
-    def __init__(self, cfg: Config, session: Session, workers: int | None = None,
-                 scheduler: str | None = None):
-        self.cfg, self.session, self.scheduler = cfg, session, scheduler
+    ``job``: what runs (default: the trials of ``cfg``, :func:`trial_job`); ``local``:
+    the state specs run on in this process (one worker): the sweep's Session, or the
+    job's own (None: built from the job's payload when first needed).
+    """
+
+    def __init__(self, cfg: Config | None, local: Any = None, workers: int | None = None,
+                 scheduler: str | None = None, *, job: Job | None = None):
+        self.job = trial_job(cfg) if job is None else job
+        self.local, self.scheduler = local, scheduler
         self.workers = (os.cpu_count() or 1) if workers is None else workers
         if self.workers < 1:
             raise PcnavError(f"--workers {self.workers}: must be >= 1")
@@ -142,34 +178,35 @@ class Backend:
             return f"Dask scheduler {self.scheduler}"
         return f"{self.workers} worker{'s' if self.workers > 1 else ''}"
 
-    def run(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
-        """Run ``specs``; yield each TrialResult as soon as it is done (any order)."""
+    def run(self, specs: Sequence[Any]) -> Iterator[Any]:
+        """Run ``specs``; yield each result as soon as it is done (any order)."""
         if not specs:
             return
         if self._client is not None:
             yield from self._run_dask(specs)
         elif self.workers == 1:
+            if self.local is None:
+                self.local = self.job.setup(self.job.payload)
             for spec in specs:
-                yield self.session.run_trial(spec.world_path, spec.budget, spec.trial)
+                yield self.job.run(self.local, spec)
         else:
             yield from self._run_pool(specs)
 
-    def _run_pool(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+    def _run_pool(self, specs: Sequence[Any]) -> Iterator[Any]:
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)),
                                    mp_context=multiprocessing.get_context(START_METHOD),
                                    initializer=_init_worker,
-                                   initargs=(self.cfg.to_dict(), os.getpid()))
+                                   initargs=(self.job.setup, self.job.payload, os.getpid()))
         try:
             with critical_section():
-                pending = {pool.submit(_run_in_worker, s.world_path, s.budget, s.trial)
-                           for s in specs}
+                pending = {pool.submit(_run_in_worker, self.job.run, s) for s in specs}
             while pending:
                 with critical_section():  # a signal is raised after the wait, not inside
                     done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 for future in done:
                     yield future.result()
         except BaseException:
-            # Stopped (a signal, an error storing a result): end the trials in flight now
+            # Stopped (a signal, an error storing a result): end the specs in flight now
             # instead of waiting for them; they rerun on resume.
             with critical_section():
                 for process in list((pool._processes or {}).values()):
@@ -179,12 +216,12 @@ class Backend:
             with critical_section():
                 pool.shutdown(wait=True, cancel_futures=True)
 
-    def _run_dask(self, specs: Sequence[TrialSpec]) -> Iterator[TrialResult]:
+    def _run_dask(self, specs: Sequence[Any]) -> Iterator[Any]:
         from distributed import as_completed as dask_completed
 
-        config_json = json.dumps(self.cfg.to_dict(), sort_keys=True)
-        futures = [self._client.submit(_run_on_dask, config_json, s.world_path, s.budget,
-                                       s.trial, pure=False) for s in specs]
+        payload_json = json.dumps(self.job.payload, sort_keys=True)
+        futures = [self._client.submit(_run_on_dask, self.job.setup, self.job.run,
+                                       payload_json, s, pure=False) for s in specs]
         try:
             for future in dask_completed(futures):
                 yield future.result()

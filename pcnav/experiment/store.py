@@ -28,7 +28,7 @@ import hashlib
 import io
 import json
 import sqlite3
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,45 +117,61 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"cannot store {type(value).__name__} as JSON")
 
 
+def connect(path: Path, schema: str, tables: Sequence[str], *, readonly: bool = False,
+            holds: str = "sweep identity") -> sqlite3.Connection:
+    """An SQLite results file of pcnav's (this module's, or another store's with its own
+    ``schema``), opened with explicit transactions (BEGIN ... COMMIT). Read-only: opened
+    as an SQLite URI with mode=ro, so it never creates a file, and it must hold its
+    identity (``holds``, for the message); else ``schema`` is created where missing. An
+    existing file must pass SQLite's quick check and hold ``tables`` (a file without any
+    table is given them). Raises ResultsMismatchError, or PcnavError if it cannot open."""
+    if readonly and not path.is_file():
+        raise ResultsMismatchError(f"{path}: no such results database")
+    existed = path.exists()
+    target = f"{path.resolve().as_uri()}?mode=ro" if readonly else path
+    try:
+        db = sqlite3.connect(target, isolation_level=None, uri=readonly)
+    except sqlite3.Error as err:
+        raise PcnavError(f"{path}: cannot open ({err})") from None
+    try:
+        if existed:
+            check = db.execute("PRAGMA quick_check(1)").fetchone()[0]
+            if check != "ok":
+                raise sqlite3.DatabaseError(check)
+            found = {name for (name,) in db.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+            missing = [t for t in tables if t not in found]
+            if missing and (found or readonly):
+                raise sqlite3.DatabaseError(f"no table {missing[0]}")
+        if readonly:
+            if meta_value(db, "identity") is None:
+                raise sqlite3.DatabaseError(f"no {holds}")
+        else:
+            db.execute("PRAGMA synchronous = FULL")
+            db.executescript(schema)
+    except sqlite3.Error as err:
+        db.close()
+        raise ResultsMismatchError(f"{path}: not a results database, or a damaged one "
+                                   f"({err})") from None
+    return db
+
+
+def meta_value(db: sqlite3.Connection, key: str) -> str | None:
+    """The value of ``key`` in a store's ``meta`` table (None: none)."""
+    row = db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+    return row[0] if row else None
+
+
 class ResultStore:
     """A results.sqlite file. Open it with :meth:`open`; use as a context manager."""
 
     def __init__(self, path: str | Path, *, readonly: bool = False):
         self.path = Path(path)
         self._verified: set[tuple[str, int, int]] = set()
-        if readonly and not self.path.is_file():
-            raise ResultsMismatchError(f"{path}: no such results database")
-        existed = self.path.exists()
-        # isolation_level=None: transactions are explicit (BEGIN ... COMMIT in add_trial).
-        # Read-only: opened as an SQLite URI with mode=ro, so it never creates a file.
-        target = f"{self.path.resolve().as_uri()}?mode=ro" if readonly else self.path
-        try:
-            self._db = sqlite3.connect(target, isolation_level=None, uri=readonly)
-        except sqlite3.Error as err:
-            raise PcnavError(f"{path}: cannot open ({err})") from None
-        try:
-            if existed:
-                check = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
-                if check != "ok":
-                    raise sqlite3.DatabaseError(check)
-                tables = {name for (name,) in self._db.execute(
-                    "SELECT name FROM sqlite_master WHERE type = 'table'")}
-                missing = [t for t in _TABLES if t not in tables]
-                if missing and (tables or readonly):
-                    raise sqlite3.DatabaseError(f"no table {missing[0]}")
-            if readonly:
-                if self._meta("identity") is None:
-                    raise sqlite3.DatabaseError("no sweep identity")
-                if not self._db.execute("SELECT 1 FROM sqlite_master WHERE name = "
-                                        "'checksums'").fetchone():
-                    self._verified = self.stored_keys()  # stored before checksums: none to check
-            else:
-                self._db.execute("PRAGMA synchronous = FULL")
-                self._db.executescript(_SCHEMA)
-        except sqlite3.Error as err:
-            self._db.close()
-            raise ResultsMismatchError(f"{path}: not a results database, or a damaged one "
-                                       f"({err})") from None
+        self._db = connect(self.path, _SCHEMA, _TABLES, readonly=readonly)
+        if readonly and not self._db.execute("SELECT 1 FROM sqlite_master WHERE name = "
+                                             "'checksums'").fetchone():
+            self._verified = self.stored_keys()  # stored before checksums: none to check
 
     @classmethod
     def read(cls, path: str | Path) -> ResultStore:
@@ -215,8 +231,7 @@ class ResultStore:
                 f"same name stored from {row[0]}: choose another --out")
 
     def _meta(self, key: str) -> str | None:
-        row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
-        return row[0] if row else None
+        return meta_value(self._db, key)
 
     def close(self) -> None:
         self._db.close()
