@@ -37,6 +37,9 @@ from pcnav.files import tomllib
 STUDY_SECTIONS: dict[str, str] = {}
 """A study's own section -> the command that reads and checks it (:func:`study_section`)."""
 
+STUDY_TYPES: dict[str, type] = {}
+"""A study's own section -> its dataclass (:func:`study_section`, :func:`load_study_config`)."""
+
 RULES: list[Callable[[Config], Iterable[tuple[tuple[str, ...], str]]]] = []
 """The rules between keys, in the order they are checked: each yields (keys, reason) of
 every rule a config breaks, keys as ``section.key`` (:func:`register_rules`)."""
@@ -46,7 +49,7 @@ def study_section(name: str, command: str) -> Callable[[type], type]:
     """Class decorator of a study's section ``[name]``, read and checked by ``command``
     only: every other command refuses a config that has it, naming ``command``."""
     def register(cls: type) -> type:
-        STUDY_SECTIONS[name] = command
+        STUDY_SECTIONS[name], STUDY_TYPES[name] = command, cls
         return cls
     return register
 
@@ -212,6 +215,28 @@ def load_config(path: str | Path | None, overrides: typing.Iterable[str | tuple]
     runs the same from any working directory; a name that is no file there is a bundled
     world's (``M104``).
     """
+    return from_dict(*_read(path, overrides), study)
+
+
+def load_study_config(path: str | Path | None, overrides: typing.Iterable[str | tuple] = (),
+                      study: str = "") -> tuple[Config, Any]:
+    """A study's config from one reading of its file: the experiment config (as
+    :func:`load_config`) and the study's own section ``[study]`` (the dataclass
+    :func:`study_section` registered; its defaults where the file has none), each checked
+    like any section; ``overrides`` may set keys of either."""
+    data, source, origins = _read(path, overrides)
+    cfg = from_dict(data, source, origins, study)
+    try:
+        section = section_from_dict(STUDY_TYPES[study], data.get(study, {}), study)
+    except ConfigError as err:
+        raise ConfigError(f"{source}: {err}") from None
+    return cfg, section
+
+
+def _read(path: str | Path | None, overrides: typing.Iterable[str | tuple]
+          ) -> tuple[dict[str, Any], str, dict[str, str]]:
+    """(data, source, origins) of a config file read once and its overrides applied
+    (:func:`load_config`), for :func:`from_dict`."""
     data: dict[str, Any] = {}
     source = "<defaults>"
     origins: dict[str, str] = {}
@@ -242,5 +267,5 @@ def load_config(path: str | Path | None, overrides: typing.Iterable[str | tuple]
         if not isinstance(data.setdefault(section, {}), dict):
             raise ConfigError(f"--set {section}.{name}: [{section}] is not a table")
         data[section][name] = value
-    return from_dict(data, source, origins, study)
+    return data, source, origins
 
