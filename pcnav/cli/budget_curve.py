@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import typing
 
-from pcnav.cli.options import add_variant_sweep_options, described, run_variant_sweep_command
+from pcnav.cli.options import add_variant_sweep_options, described, run_study_command
 from pcnav.config import ReplayStrategy
 
 
@@ -30,9 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def budget_curve(args: argparse.Namespace) -> int:
-    from pcnav.studies.budget_curve import run_budget_curve, strategies_of, write_budget_curve
+    from pcnav.studies.budget_curve import BUDGET_CURVE
 
     strategies = [("replay", "strategies", args.strategy)] if args.strategy else []
-    return run_variant_sweep_command(args, strategies, run=run_budget_curve,
-                                     write=write_budget_curve, variants_of=strategies_of,
-                                     what="budget curve")
+    return run_study_command(args, BUDGET_CURVE, strategies, what="budget curve")

@@ -1,6 +1,7 @@
 """What several commands share: flags parsed once into numbers, the default results
-folder, and the options and body of the commands that run one sweep per variant of a
-config (budget-curve: per strategy; noise-sweep: per noise level).
+folder, the options and body of the commands that run one sweep per variant of a
+config (noise-sweep: per noise level), and the one body of every command of a study
+that keeps the study contract (budget-curve, compare-rl: :func:`run_study_command`).
 
 A flag's parsed value reaches the config as a ``(section, key, value)`` override (see
 :func:`pcnav.config.load_config`), checked there like a value in the file.
@@ -147,5 +148,33 @@ def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list,
     else:
         paths = run(cfg, out, source=args.config, workers=workers,
                     progress=not args.no_progress)
+    print(f"{what}: " + ", ".join(map(str, paths)))
+    return 0
+
+
+def run_study_command(args: argparse.Namespace, study, flags: list = (), *,
+                      what: str) -> int:
+    """The body of the command of a study of the study contract
+    (pcnav.studies.contract.Study): its config read once (with --set, --trials and the
+    command's ``overrides``), then its runs (or, with --tables-only, only its table and
+    figure from what is stored) in --out; prints where the table and figure are.
+    ``flags``: the command's own flags as overrides, (section, key, value, flag) tuples."""
+    from pcnav.studies.contract import run_study, study_folder, write_study
+
+    overrides = list(args.overrides)
+    if args.trials is not None:
+        overrides.append(("protocol", "trials", integer("--trials", args.trials),
+                          f"--trials {args.trials}"))
+    cfg, section = study.load(args.config, overrides + list(flags))
+    workers = parse_workers(args.workers)
+    out = results_folder(args.out, args.config)
+    if args.tables_only:
+        from pcnav.experiment.folder import check_out_dir
+
+        check_out_dir(out, study=True)  # its tables go only into a folder of pcnav's
+        paths = write_study(study, study_folder(study, out, cfg, section))
+    else:
+        paths = run_study(study, cfg, out, section=section, source=args.config,
+                          workers=workers, progress=not args.no_progress)
     print(f"{what}: " + ", ".join(map(str, paths)))
     return 0

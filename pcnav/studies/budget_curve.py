@@ -15,8 +15,9 @@ stored in those folders:
 - ``budget_curve.png``: one panel per world, median against budget (log axis; budget
   0 drawn at the left edge), one line per strategy with its interquartile band.
 
-The study keeps the study contract (:data:`BUDGET_CURVE`, pcnav.studies.contract); the
-command line is ``pcnav budget-curve`` (pcnav.cli.budget_curve).
+The study keeps the study contract (:data:`BUDGET_CURVE`, pcnav.studies.contract: run
+with ``run_study``, tabulated with ``write_study``); the command line is ``pcnav
+budget-curve`` (pcnav.cli.budget_curve).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np
 from pcnav.config import STRATEGIES, Config
 from pcnav.experiment.store import ResultStore
 from pcnav.report.tables import format_budget, group_rows, quartiles
-from pcnav.studies.contract import VariantStudy, run_study, write_study
+from pcnav.studies.contract import Study, StudyFolder
 
 NEAR_OPTIMAL = 0.5
 """The reading's threshold: median extra step ratio at or below this is near-optimal."""
@@ -48,11 +49,11 @@ def strategy_config(cfg: Config, strategy: str) -> Config:
     return cfg.replace("replay", strategy=strategy, strategies=[])
 
 
-def curve_rows(out_dir: str | Path, strategies: list[str]) -> list[dict]:
-    """The table: one row per world x strategy x budget stored under ``out_dir``."""
-    rows = []
+def curve_rows(folder: StudyFolder) -> list[dict]:
+    """The table: one row per world x strategy x budget stored in the folder."""
+    rows, strategies = [], folder.variants
     for strategy in strategies:
-        database = Path(out_dir) / strategy / "results.sqlite"
+        database = Path(folder.path) / strategy / "results.sqlite"
         if not database.is_file():
             continue
         store = ResultStore.read(database)
@@ -77,7 +78,7 @@ def smallest_budget_within(rows: list[dict], world: str, strategy: str,
     return min(budgets) if budgets else None
 
 
-def curve_markdown(rows: list[dict]) -> str:
+def curve_markdown(rows: list[dict], folder: StudyFolder | None = None) -> str:
     budgets = sorted({r["budget"] for r in rows})
     lines = []
     for world in dict.fromkeys(r["world"] for r in rows):
@@ -101,7 +102,8 @@ def curve_markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
+def plot_budget_curve(rows: list[dict], world: str, folder: StudyFolder | None = None,
+                      fig=None, ax=None):
     """Median extra step ratio against budget for one world, with interquartile bands."""
     from matplotlib.ticker import NullLocator
 
@@ -134,17 +136,6 @@ def plot_budget_curve(rows: list[dict], world: str, fig=None, ax=None):
     return fig, ax
 
 
-BUDGET_CURVE = VariantStudy("budget_curve", "strategies", COLUMNS, strategies_of,
-                            strategy_config, curve_rows, curve_markdown, plot_budget_curve)
+BUDGET_CURVE = Study("budget_curve", "strategies", COLUMNS, strategies_of, strategy_config,
+                     curve_rows, curve_markdown, plot_budget_curve)
 """The budget curve, as the study contract has it."""
-
-
-def run_budget_curve(cfg: Config, out_dir: str | Path, **options) -> list[Path]:
-    """Run (or resume) every strategy's sweep, then write the table and the figure
-    (options: run_study's)."""
-    return run_study(BUDGET_CURVE, cfg, out_dir, **options)
-
-
-def write_budget_curve(out_dir: str | Path, strategies: list[str]) -> list[Path]:
-    """budget_curve.csv, budget_curve.md and budget_curve.png in ``out_dir``."""
-    return write_study(BUDGET_CURVE, out_dir, strategies)

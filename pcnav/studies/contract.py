@@ -1,77 +1,160 @@
-"""The study contract: what a study of variant sweeps implements, and the one run and
-writer that serve every such study (budget-curve is one).
+"""The study contract: what a study implements, and the one run and writer that serve
+every study (budget-curve and compare-rl are two).
 
-A study is its variants and what it makes of their results:
+A study is its variants, perhaps units of its own, and what it makes of their results:
 
+- ``load(path, overrides)``: its config from one reading of the file: ``(cfg, section)``,
+  the experiment config and the study's own section (``[rl]``; None for a study without
+  one);
 - ``variants_of(cfg)``: the variants the config names (e.g. ``[replay] strategies``);
 - ``configure(cfg, variant)``: the config one variant runs;
-- ``rows(out_dir, variants)``: its table, from whatever is stored under ``out_dir``;
-- ``markdown(rows)``: that table as markdown;
-- ``plot(rows, world, fig, ax)``: one world's panel, drawn on the axes it is given (or
-  new ones), returning ``(fig, ax)``.
+- ``units`` (:class:`StudyUnits`, optional): its runs that are not trials (compare-rl's
+  PPO runs), planned once its variants are stored;
+- ``rows(folder)``: its table, from whatever is stored in its :class:`StudyFolder`;
+- ``markdown(rows, folder)``: that table as markdown;
+- ``plot(rows, world, folder, fig, ax)``: one world's panel, drawn on the axes it is
+  given (or new ones), returning ``(fig, ax)``.
 
 Its runs are ordinary resumable sweeps, one per variant into ``OUT/<variant>/``
-(pcnav.experiment.run_variants): the shared backend and result store bring resume,
-workers and determinism. Its files: ``NAME.csv``, ``NAME.md`` and ``NAME.png`` (one
-panel per world) in OUT.
+(pcnav.experiment.sweep.run_variants), and its units, into ``OUT/units.sqlite``
+(pcnav.experiment.units.run_units): the shared backend and result stores bring
+resume, workers and determinism. Its files: ``NAME.csv``, ``NAME.md`` and ``NAME.png``
+(one panel per world) in OUT.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
-from pcnav.config import Config
+from pcnav.config import Config, load_config
 from pcnav.errors import PcnavError
-from pcnav.experiment.sweep import run_variants
+from pcnav.experiment.folder import check_out_dir
+from pcnav.experiment.sweep import run_variants, validate
+from pcnav.experiment.units import UNITS_FILE, UnitStore, run_units
 from pcnav.report.tables import write_rows
 
 
 @dataclass(frozen=True)
-class VariantStudy:
-    """A study of variant sweeps (module docstring); ``name``: its files' stem;
-    ``variants``: what its variants are, for messages; ``panel``: inches per panel."""
+class StudyFolder:
+    """A study's results folder as its units, table and figure see it: where it is, the
+    variants stored in it, the config and the study's own section (None: none)."""
+
+    path: Path
+    variants: list[str]
+    cfg: Config
+    section: Any = None
+
+
+def _nothing_needed() -> None:
+    return None
+
+
+@dataclass(frozen=True)
+class StudyUnits:
+    """A study's runs that are not trials, each stored whole in ``OUT/units.sqlite``.
+
+    ``identity(folder)``: ``(identity, defaults)``, what a stored unit must have been run
+    under (checked before any work; a key a store lacks matches at its default);
+    ``plan(folder, session)``: every unit (a pcnav.experiment.units.UnitPlan), planned
+    once the variants' sweeps are stored (``session``: the config's, validated);
+    ``requires()``: raises PcnavError naming what the units need and this installation
+    lacks (an extra); ``what``: their name in messages.
+    """
+
+    identity: Callable[[StudyFolder], tuple[dict, dict]]
+    plan: Callable
+    requires: Callable[[], None] = _nothing_needed
+    what: str = ""
+
+
+def load_plain(path: str | Path, overrides: list) -> tuple[Config, None]:
+    """A study's config without a section of its own: load_config's."""
+    return load_config(path, overrides), None
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study (module docstring); ``name``: its files' stem; ``variants``: what its
+    variants are, for messages; ``panel``: inches per panel; ``panels``: the rows' column
+    that names a panel's world; ``shared_axes``: its panels share their axes;
+    ``figure_legend``: one legend below the panels instead of one in each."""
 
     name: str
     variants: str
     columns: tuple[str, ...]
     variants_of: Callable[[Config], list[str]]
     configure: Callable[[Config, str], Config]
-    rows: Callable[[Path, list[str]], list[dict]]
-    markdown: Callable[[list[dict]], str]
+    rows: Callable[[StudyFolder], list[dict]]
+    markdown: Callable[[list[dict], StudyFolder], str]
     plot: Callable
     panel: tuple[float, float] = (6.0, 4.4)
+    load: Callable[[str | Path, list], tuple[Config, Any]] = load_plain
+    units: StudyUnits | None = None
+    panels: str = "world"
+    shared_axes: bool = False
+    figure_legend: bool = False
 
 
-def run_study(study: VariantStudy, cfg: Config, out_dir: str | Path, *,
+def study_folder(study: Study, out_dir: str | Path, cfg: Config,
+                 section: Any = None) -> StudyFolder:
+    """The folder of ``study`` run with ``cfg`` (and its own ``section``) into ``out_dir``."""
+    return StudyFolder(Path(out_dir), list(study.variants_of(cfg)), cfg, section)
+
+
+def run_study(study: Study, cfg: Config, out_dir: str | Path, *, section: Any = None,
               source: str = "<config>", workers: int | None = None,
               progress: bool = True) -> list[Path]:
-    """Run (or resume) every variant's sweep, then write the study's table and figure."""
-    variants = {v: study.configure(cfg, v) for v in study.variants_of(cfg)}
+    """Run (or resume) every variant's sweep and the study's units, then write its table
+    and figure. A folder that holds units of another config is refused before any work."""
+    folder = study_folder(study, out_dir, cfg, section)
+    variants = {v: study.configure(cfg, v) for v in folder.variants}
+    units = study.units
+    if units is not None:
+        units.requires()
+        check_out_dir(folder.path, study=True)
+        identity, defaults = units.identity(folder)
+        UnitStore.check(folder.path / UNITS_FILE, identity, defaults)
     run_variants(variants, out_dir, source=source, workers=workers, progress=progress)
-    return write_study(study, out_dir, list(variants))
+    if units is not None:
+        session = validate(cfg, source)
+        try:
+            planned = replace(folder, cfg=session.cfg)  # the worlds by their files
+            run_units(units.plan(planned, session), folder.path, identity, defaults,
+                      cfg=session.cfg, workers=workers, progress=progress, what=units.what)
+        finally:
+            session.close()
+    return write_study(study, folder)
 
 
-def write_study(study: VariantStudy, out_dir: str | Path, variants: list[str]) -> list[Path]:
-    """NAME.csv, NAME.md and NAME.png in ``out_dir``, from the stored ``variants``."""
+def write_study(study: Study, folder: StudyFolder) -> list[Path]:
+    """NAME.csv, NAME.md and NAME.png in the folder, from what is stored there."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from pcnav.report.plots import save_figure
 
-    out_dir = Path(out_dir)
-    rows = study.rows(out_dir, variants)
+    out_dir = folder.path
+    rows = study.rows(folder)
     if not rows:
         raise PcnavError(f"{out_dir}: no stored results of {study.variants} "
-                         f"{', '.join(variants)}")
+                         f"{', '.join(folder.variants)}")
     table_csv, table_md, png = (out_dir / f"{study.name}.{ext}" for ext in ("csv", "md", "png"))
-    write_rows(rows, study.columns, table_csv, table_md, study.markdown(rows))
-    worlds = list(dict.fromkeys(r["world"] for r in rows))
+    write_rows(rows, study.columns, table_csv, table_md, study.markdown(rows, folder))
+    worlds = list(dict.fromkeys(r[study.panels] for r in rows))
     fig = Figure(figsize=(study.panel[0] * len(worlds), study.panel[1]), layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(worlds), squeeze=False)[0]
+    axes = fig.subplots(1, len(worlds), squeeze=False, sharex=study.shared_axes,
+                        sharey=study.shared_axes)[0]
     for world, ax in zip(worlds, axes, strict=True):
-        study.plot(rows, world, fig=fig, ax=ax)
+        study.plot(rows, world, folder, fig=fig, ax=ax)
+    if study.figure_legend:
+        handles: dict = {}
+        for ax in axes:
+            handles.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
+        fig.legend(handles.values(), handles.keys(), loc="outside lower center",
+                   ncols=min(4, 2 * len(worlds)), fontsize=8, frameon=False)
     save_figure(fig, png)
     return [table_csv, table_md, png]
