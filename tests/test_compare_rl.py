@@ -1,14 +1,25 @@
 """``pcnav compare-rl`` (pcnav.studies.compare_rl, rl_agent, compare_rl_report): the start
 schedule, the rollout split, scoring a known trajectory, seeded reproducibility, the
-whole study on a tiny budget (resumed, tabulated, drawn) and its bad input. Needs the rl
-extra, which CI installs (.ci/run)."""
+whole study on a tiny budget on the shared backend and unit store (tabulated, drawn,
+its config read once, resumed after SIGKILL, the same on 1 or 2 workers) and its bad
+input. Needs the rl extra, which CI installs (.ci/run)."""
 
+import builtins
+import contextlib
+import csv
 import dataclasses
-import json
+import io
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
 
 import numpy as np
+import psutil
 import pytest
-from sweep_helpers import TINY_CONFIG, write_tiny_experiment
+from sweep_helpers import TINY_CONFIG, refused, without_seconds, write_tiny_experiment
 
 pytest.importorskip("sb3_contrib")
 
@@ -16,6 +27,7 @@ from pcnav.cli.main import main  # noqa: E402
 from pcnav.config import load_config  # noqa: E402
 from pcnav.errors import ConfigError  # noqa: E402
 from pcnav.experiment.trial import Session  # noqa: E402
+from pcnav.experiment.units import UnitStore  # noqa: E402
 from pcnav.studies import rl_agent  # noqa: E402
 from pcnav.studies.compare_rl import ppo_unit  # noqa: E402
 from pcnav.studies.compare_rl_units import Unit, load_study, plan_units  # noqa: E402
@@ -31,11 +43,17 @@ n_steps = 64
 """
 
 
+TINY_STUDY = TINY_CONFIG.replace("budgets = [0, 1000]", "budgets = [1000]").replace(
+    "trials = 3", "trials = 2") + RL_SECTION
+"""The tiny experiment of tests/sweep_helpers.py, one budget, with an [rl] section: 10
+units (2 reruns of pcnav's trials; per seed: starts 2-4 and a random-start run)."""
+
+UNITS = 2 + 2 * (3 + 1)
+
+
 @pytest.fixture
 def tiny(tmp_path):
-    """The tiny experiment of tests/sweep_helpers.py, one budget, with an [rl] section."""
-    text = TINY_CONFIG.replace("budgets = [0, 1000]", "budgets = [1000]")
-    return write_tiny_experiment(tmp_path, text.replace("trials = 3", "trials = 2") + RL_SECTION)
+    return write_tiny_experiment(tmp_path, TINY_STUDY)
 
 
 def world_path(config):
@@ -107,12 +125,6 @@ def test_a_known_trajectory_scores_its_hand_computed_extra_step_ratio(tiny):
     session.close()
 
 
-def without_cpu(value):
-    if isinstance(value, dict):
-        return {k: without_cpu(v) for k, v in value.items() if not k.endswith("cpu")}
-    return [without_cpu(v) for v in value] if isinstance(value, list) else value
-
-
 def test_the_same_seed_gives_the_same_numbers(tiny):
     cfg, rl = load_study(tiny)
     path = world_path(tiny)
@@ -131,33 +143,150 @@ def test_the_same_seed_gives_the_same_numbers(tiny):
     assert [set(p["ratios"]) for p in fixed["curve"]][0] == {"3"}  # scored where it trains
 
 
-def test_the_study_runs_resumes_and_writes_its_table_and_figure(tiny, tmp_path, capsys):
-    out = tmp_path / "out"
-    argv = ["compare-rl", str(tiny), "--out", str(out), "--no-progress"]
-    assert main(argv) == 0
-    units = sorted(p.name for p in (out / "units").glob("*.json"))
-    assert len(units) == 2 + 2 * (3 + 1)  # pcnav trials; per seed: starts 2-4, random start
-    stored = {name: (out / "units" / name).read_text() for name in units}
+def compare(config, out, *flags):
+    return main(["compare-rl", str(config), "--out", str(out), "--no-progress", *flags])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted study with one worker (in this process), counting how often its
+    config file is read."""
+    folder = tmp_path_factory.mktemp("reference")
+    config = write_tiny_experiment(folder, TINY_STUDY)
+    reads = []
+    real_open = io.open
+
+    def counted_open(file, *args, **kwargs):  # (Path.open and read_text come here too)
+        if isinstance(file, str | os.PathLike) and os.path.realpath(file) == str(
+                config.resolve()):
+            reads.append(args[0] if args else kwargs.get("mode", "r"))
+        return real_open(file, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(io, "open", counted_open)
+        patch.setattr(builtins, "open", counted_open)
+        assert compare(config, folder / "out", "--workers", "1") == 0
+    return config, folder / "out", reads
+
+
+def stored(out):
+    """Unit name -> (what it is, its result) of every unit stored in ``out``."""
+    with UnitStore.read(out / "units.sqlite") as store:
+        return {u.name: (u.unit, u.result) for u in store.results()}
+
+
+def without_cpu(value):
+    if isinstance(value, dict):
+        return {k: without_cpu(v) for k, v in value.items() if not k.endswith("cpu")}
+    if isinstance(value, list | tuple):
+        return [without_cpu(v) for v in value]
+    return value
+
+
+def table_without_cpu(out):
+    """compare_rl.csv without its CPU-time columns."""
+    with (out / "compare_rl.csv").open() as handle:
+        return [{k: v for k, v in row.items() if not k.startswith("cpu")}
+                for row in csv.DictReader(handle)]
+
+
+def same_results(out, expected):
+    assert without_cpu(stored(out)) == without_cpu(stored(expected))
+    assert table_without_cpu(out) == table_without_cpu(expected)
+    assert without_seconds(out / "pcnav" / "episodes.csv") == \
+        without_seconds(expected / "pcnav" / "episodes.csv")
+
+
+def test_the_study_writes_its_table_and_figure_from_its_stores(reference):
+    _, out, _ = reference
+    units = stored(out)
+    assert len(units) == UNITS and units["tiny_pcnav_0_0"][0] == {
+        "maze": "tiny", "protocol": "pcnav", "start": 0, "seed": 0}
+    result = units["tiny_pcnav_0_0"][1]
+    assert len(result["replay_cpu"]) == 3 and result["replay_events"] == [1000] * 3
     table = (out / "compare_rl.md").read_text()
     assert "**tiny**" in table and "PPO same-experience" in table and "pcnav" in table
     rows = (out / "compare_rl.csv").read_text().splitlines()
     assert len(rows) == 1 + 3 * 3 and rows[0].startswith("maze,start,protocol")
     assert (out / "compare_rl.png").stat().st_size > 10_000
+    assert not (out / "units").exists()  # no store of its own beside the shared ones
+    with sqlite3.connect(out / "pcnav" / "results.sqlite") as db:  # pcnav's, a plain sweep
+        assert db.execute("SELECT COUNT(*) FROM trials").fetchone()[0] == 2
+
+
+def test_the_config_file_is_read_once(reference):
+    _, _, reads = reference
+    assert len(reads) == 1, reads
+
+
+def test_rerunning_runs_nothing_and_another_rl_section_is_refused(reference, capsys):
+    config, out, _ = reference
+    before = stored(out)
     capsys.readouterr()
-    assert main(argv) == 0  # everything stored: nothing reruns
-    assert "0 of 10 compare-rl units to run" in capsys.readouterr().out
-    assert {n: (out / "units" / n).read_text() for n in units} == stored
-    assert main([*argv, "--tables-only"]) == 0
-    # Two worker processes give the same units.
-    assert main(["compare-rl", str(tiny), "--out", str(tmp_path / "two"), "--no-progress",
-                 "--workers", "2"]) == 0
-    assert [without_cpu(json.loads((tmp_path / "two" / "units" / n).read_text()))
-            for n in units] == [without_cpu(json.loads(stored[n])) for n in units]
-    result = json.loads(stored["tiny_pcnav_0_0.json"])["result"]
-    assert len(result["replay_cpu"]) == 3 and result["replay_events"] == [1000] * 3
-    # Another [rl] (a longer cap) does not mix with these units.
-    assert main([*argv, "--steps", "512"]) == 2
-    assert "stored under another config" in capsys.readouterr().err
+    assert compare(config, out) == 0  # everything stored: nothing reruns
+    printed = capsys.readouterr().out
+    assert f"0 of {UNITS} compare-rl units to run" in printed
+    assert stored(out) == before
+    assert compare(config, out, "--tables-only") == 0
+    # Another [rl] (a longer cap) does not mix with these units, nor runs anything.
+    refused(capsys, ["compare-rl", str(config), "--out", str(out), "--steps", "512"],
+            "units.sqlite: holds units run under another config (rl.steps is 256 there, "
+            "512 here)")
+    assert stored(out) == before
+
+
+def test_two_workers_give_the_same_results(reference, tmp_path):
+    config, out, _ = reference
+    assert compare(config, tmp_path / "two", "--workers", "2") == 0
+    same_results(tmp_path / "two", out)
+
+
+def stored_units(database):
+    try:
+        with sqlite3.connect(f"file:{database}?mode=ro", uri=True, timeout=0.1) as db:
+            return db.execute("SELECT COUNT(*) FROM units").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet, or mid-write
+        return 0
+
+
+def test_a_study_whose_parent_is_killed_resumes_to_the_same_results(reference, tmp_path):
+    config, out, _ = reference
+    killed = tmp_path / "killed"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "pcnav", "compare-rl", str(config), "--out", str(killed),
+         "--workers", "2", "--no-progress"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    parent = psutil.Process(process.pid)
+    try:
+        deadline = time.monotonic() + 120
+        while stored_units(killed / "units.sqlite") == 0:
+            assert process.poll() is None, process.communicate()[1].decode()
+            assert time.monotonic() < deadline, "timed out"
+            time.sleep(0.01)
+        family = parent.children(recursive=True)
+        process.send_signal(signal.SIGKILL)  # the parent alone: its workers die with it
+        _, err = process.communicate(timeout=30)
+        _, alive = psutil.wait_procs(family, timeout=10)
+        assert alive == [], f"left behind: {alive}"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == -signal.SIGKILL, err.decode()
+    kept = stored(killed)  # whole units only (each checked against its checksum)
+    assert 1 <= len(kept) < UNITS
+    assert not (killed / "compare_rl.csv").exists()
+    assert compare(config, killed, "--workers", "1") == 0
+    assert {name: stored(killed)[name] for name in kept} == kept  # not rerun
+    same_results(killed, out)
+
+
+def test_the_tables_go_only_into_a_folder_of_pcnavs(tiny, tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.md").write_text("the user's\n")
+    refused(capsys, ["compare-rl", str(tiny), "--out", str(mine), "--tables-only"],
+            f"--out {mine}", "notes.md")
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.md"]
 
 
 @pytest.mark.parametrize("flags, expected", [
@@ -186,7 +315,7 @@ def test_every_unit_is_planned_once(tiny):
 
 
 def test_the_rl_section_is_checked_like_any_section(tiny):
-    cfg, rl = load_study(tiny, ["rl.seeds=1", "protocol.trials=1"], {"steps": 256})
+    cfg, rl = load_study(tiny, ["rl.seeds=1", "protocol.trials=1", ("rl", "steps", 256)])
     assert (rl.seeds, rl.steps, cfg.protocol.trials) == (1, 256, 1)  # --set reaches [rl]
     with pytest.raises(ConfigError, match=r"tiny.toml: rl.seed: unknown key"):
         load_study(tiny, ["rl.seed=1"])

@@ -2,7 +2,8 @@
 and scoring (``pcnav compare-rl``; docs/model.md section 9.5).
 
 A compare-rl config is an ordinary experiment config with one replay budget and an
-``[rl]`` section (:class:`RLConfig`). Per maze of ``protocol.worlds`` the study runs:
+``[rl]`` section (:class:`RLConfig`), read together in one reading of the file. Per maze
+of ``protocol.worlds`` the study runs:
 
 - ``pcnav``: the paper's protocol, one ordinary resumable sweep into ``OUT/pcnav/``;
   each of its trials is then rerun phase by phase (checked against the store) for its
@@ -18,42 +19,41 @@ A compare-rl config is an ordinary experiment config with one replay budget and 
 
 Scoring: ``rl.eval_episodes`` episodes from the start, actions drawn from the policy (as
 pcnav's learner draws its own), capped at ``protocol.max_actions``; extra step ratio
-A / M - 1 with M the planner's optimal actions (episodes.csv's). Each unit (maze,
-protocol, start, seed) is stored whole in ``OUT/units/`` when it ends; rerunning skips
-the stored ones. Every seed derives from ``protocol.seed`` (pcnav.studies.compare_rl_units). Then
-``compare_rl.csv``, ``compare_rl.md`` and ``compare_rl.png`` (pcnav.studies.compare_rl_report).
+A / M - 1 with M the planner's optimal actions (episodes.csv's). The study keeps the
+study contract (:data:`COMPARE_RL`, pcnav.studies.contract): each unit (maze, protocol,
+start, seed; the reruns included) runs on the sweeps' backend and is stored whole in
+``OUT/units.sqlite`` when it ends (pcnav.experiment.units); rerunning skips the stored
+ones. Every seed derives from ``protocol.seed`` (pcnav.studies.compare_rl_units). Then
+``compare_rl.csv``, ``compare_rl.md`` and ``compare_rl.png``
+(pcnav.studies.compare_rl_report).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
-import os
-import signal
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
 from pcnav.config import Config, from_dict
 from pcnav.errors import PcnavError
-from pcnav.experiment.backend import die_with_parent
-from pcnav.experiment.folder import output_folder
+from pcnav.experiment.backend import Job
 from pcnav.experiment.store import ResultStore
-from pcnav.experiment.sweep import run_sweep, validate
 from pcnav.experiment.trial import Session, TrialRun
-from pcnav.report.progress import advance, progress_bar
+from pcnav.experiment.units import UnitPlan, UnitResult
+from pcnav.studies.compare_rl_report import COLUMNS, compare_markdown, compare_rows, plot_compare_rl
 from pcnav.studies.compare_rl_units import (
     CRITERIA,
+    IDENTITY_DEFAULTS,
     RLConfig,
     Unit,
     identity,
+    load_study,
     plan_units,
-    store_unit,
-    stored_units,
     unit_seeds,
 )
+from pcnav.studies.contract import Study, StudyFolder, StudyUnits
 
 RL_EXTRA = "the rl extra: pip install torch==2.13.0, then pip install 'pcnav[rl]'"
 
@@ -126,95 +126,83 @@ def ppo_unit(cfg: Config, rl: RLConfig, world_path: str, unit: Unit, optimal: li
             model.env.close()
 
 
-_worker: dict = {}
+@dataclass(frozen=True)
+class UnitRun:
+    """One unit as a worker runs it: the unit, its maze's file and the paired pcnav
+    trial's actions per episode."""
+
+    unit: Unit
+    world_path: str
+    pcnav_actions: tuple[int, ...]
+
+    @property
+    def name(self) -> str:
+        return self.unit.name
 
 
-def _init_worker(config: dict, rl: dict, parent: int) -> None:
-    die_with_parent(parent)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops its workers
-    signal.signal(signal.SIGHUP, signal.SIG_IGN)
-    _worker["cfg"], _worker["rl"] = from_dict(config, "<worker>"), RLConfig(**rl)
-    _worker["session"] = Session(_worker["cfg"])
+@dataclass
+class UnitWorker:
+    """A worker's state: the config, the [rl] section and a Session of the config."""
+
+    cfg: Config
+    rl: RLConfig
+    session: Session
 
 
-def run_unit(cfg: Config, rl: RLConfig, session: Session, unit: Unit, world_path: str,
-             pcnav_actions: list[int]) -> dict:
-    optimal = session.optimal_actions(world_path)
+def _new_worker(payload: dict) -> UnitWorker:
+    cfg = from_dict(payload["config"], "<worker>")
+    return UnitWorker(cfg, RLConfig(**payload["rl"]), Session(cfg))
+
+
+def run_unit(worker: UnitWorker, spec: UnitRun) -> UnitResult:
+    """Run one unit (pcnav's rerun, or a PPO unit)."""
+    unit, cfg, session = spec.unit, worker.cfg, worker.session
+    actions = list(spec.pcnav_actions)
     if unit.protocol == "pcnav":
-        return pcnav_unit(session, world_path, cfg.protocol.budgets[0], unit.seed,
-                          pcnav_actions)
-    return ppo_unit(cfg, rl, world_path, unit, optimal, pcnav_actions)
+        result = pcnav_unit(session, spec.world_path, cfg.protocol.budgets[0], unit.seed, actions)
+    else:
+        result = ppo_unit(cfg, worker.rl, spec.world_path, unit,
+                          session.optimal_actions(spec.world_path), actions)
+    return UnitResult(unit.name, dataclasses.asdict(unit), result)
 
 
-def _run_in_worker(unit: Unit, world_path: str, pcnav_actions: list[int]) -> tuple[Unit, dict]:
-    return unit, run_unit(_worker["cfg"], _worker["rl"], _worker["session"], unit, world_path,
-                          pcnav_actions)
-
-
-def run_compare_rl(cfg: Config, rl: RLConfig, out_dir: str | Path, *, source: str = "<config>",
-                   workers: int = 1, progress: bool = True) -> list[Path]:
-    """Run (or resume) the pcnav sweep and every PPO unit, then write the table and figure."""
+def require_rl_extra() -> None:
+    """Fail before any work when the rl extra is not installed."""
     try:
-        from pcnav.studies import rl_agent  # noqa: F401  (fails early without the extra)
+        from pcnav.studies import rl_agent  # noqa: F401
     except ImportError as err:
         raise PcnavError(f"pcnav compare-rl needs {RL_EXTRA} ({err})") from None
-    out_dir = Path(out_dir)
-    session = validate(cfg, source)
-    cfg = session.cfg  # the worlds by their files
-    ident = identity(cfg, rl)
-    with output_folder(out_dir, study=True):  # pcnav's folder, or refused before any work
-        if (out_dir / "units").is_dir():
-            stored_units(out_dir, ident)  # a folder of another config stops before any work
-        run_sweep(cfg, out_dir / "pcnav", source=source, workers=workers, figures=False,
-                  progress=progress)
-        paths = {session.world(p).name: p for p in cfg.protocol.worlds}
-        actions = pcnav_actions(out_dir)
-        units = plan_units(cfg, rl, {m: len(session.world(p).starts) for m, p in paths.items()})
-        (out_dir / "units").mkdir(exist_ok=True)
-        done = stored_units(out_dir, ident)
-        todo = [u for u in units if u.name not in done]
-        print(f"{len(todo)} of {len(units)} compare-rl units to run; results in {out_dir}",
-              flush=True)
-        jobs = [(u, paths[u.maze], actions[u.maze, u.seed]) for u in todo]
-        try:
-            with progress_bar(len(units), "unit", initial=len(units) - len(todo),
-                              enabled=progress) as bar:
-                for unit, result in _results(cfg, rl, session, jobs, workers):
-                    store_unit(out_dir, unit, ident, result)
-                    advance(bar)
-        finally:
-            session.close()
-        from pcnav.studies.compare_rl_report import write_compare_rl
-
-        return write_compare_rl(out_dir, cfg, rl)
 
 
-def _results(cfg: Config, rl: RLConfig, session: Session, jobs: list, workers: int):
-    """(unit, result) of every job as it ends: in this process, or on ``workers`` processes."""
-    if workers == 1 or len(jobs) < 2:
-        for job in jobs:
-            yield job[0], run_unit(cfg, rl, session, *job)
-        return
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                               mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_init_worker,
-                               initargs=(cfg.to_dict(), dataclasses.asdict(rl), os.getpid()))
-    try:
-        for future in as_completed([pool.submit(_run_in_worker, *job) for job in jobs]):
-            yield future.result()
-    except BaseException:  # stopped: end the units in flight; they rerun on resume
-        for process in list((pool._processes or {}).values()):
-            process.terminate()
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+def unit_identity(folder: StudyFolder) -> tuple[dict, dict]:
+    return identity(folder.cfg, folder.section), IDENTITY_DEFAULTS
 
 
-def pcnav_actions(out_dir: Path) -> dict[tuple[str, int], list[int]]:
+def plan(folder: StudyFolder, session: Session) -> UnitPlan:
+    """Every unit of the study, each paired with pcnav's stored trial of its seed."""
+    cfg, rl = session.cfg, folder.section
+    paths = {session.world(p).name: p for p in cfg.protocol.worlds}
+    actions = pcnav_actions(folder)
+    units = plan_units(cfg, rl, {m: len(session.world(p).starts) for m, p in paths.items()})
+    specs = [UnitRun(u, paths[u.maze], tuple(actions[u.maze, u.seed])) for u in units]
+    job = Job(_new_worker, run_unit, {"config": cfg.to_dict(), "rl": dataclasses.asdict(rl)})
+    return UnitPlan(specs, job, UnitWorker(cfg, rl, session))
+
+
+def pcnav_actions(folder: StudyFolder) -> dict[tuple[str, int], list[int]]:
     """(maze, trial) -> pcnav's actions per episode, from the sweep's store."""
-    with ResultStore.read(out_dir / "pcnav" / "results.sqlite") as store:
+    with ResultStore.read(folder.path / "pcnav" / "results.sqlite") as store:
         rows = store.episode_rows()
     actions: dict[tuple[str, int], list[int]] = {}
     for row in rows:
         actions.setdefault((row["world"], row["trial"]), []).append(int(row["actions"]))
     return actions
+
+
+COMPARE_RL = Study(
+    "compare_rl", "sweeps", COLUMNS, variants_of=lambda cfg: ["pcnav"],
+    configure=lambda cfg, variant: cfg, rows=compare_rows, markdown=compare_markdown,
+    plot=plot_compare_rl, panel=(4.6, 4.4), load=load_study,
+    units=StudyUnits(unit_identity, plan, require_rl_extra, "compare-rl"), panels="maze",
+    shared_axes=True, figure_legend=True)
+"""compare-rl, as the study contract has it: one variant (pcnav's sweep) and its units."""

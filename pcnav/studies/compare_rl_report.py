@@ -1,5 +1,6 @@
 """The table and figure of ``pcnav compare-rl`` (pcnav.studies.compare_rl), from what is
-stored in its results folder.
+stored in its results folder (pcnav's sweep in ``OUT/pcnav/``, the units in
+``OUT/units.sqlite``): the rows, markdown and panels of its study contract.
 
 - ``compare_rl.csv`` / ``compare_rl.md``: per maze (one markdown table each), start k and
   protocol: the extra step ratio from start k (pcnav: median [Q1, Q3] of episode k over
@@ -17,16 +18,14 @@ stored in its results folder.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from pcnav.config import Config
-from pcnav.errors import PcnavError
 from pcnav.experiment.store import ResultStore
-from pcnav.report.plots import label_log_ratio_axis
-from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
-from pcnav.studies.compare_rl_units import CRITERIA, PROTOCOLS, RLConfig, identity, stored_units
+from pcnav.experiment.units import UNITS_FILE, UnitResult, UnitStore
+from pcnav.report.plots import label_log_ratio_axis, new_axes
+from pcnav.report.tables import format_budget, group_rows, quartiles
+from pcnav.studies.compare_rl_units import CRITERIA, IDENTITY_DEFAULTS, PROTOCOLS, identity
+from pcnav.studies.contract import StudyFolder
 
 COLUMNS = ("maze", "start", "protocol", "n", "ratio_median", "ratio_q1", "ratio_q3",
            "env_steps", "steps_to_1", "reached_1", "steps_to_0.5", "reached_0.5",
@@ -103,30 +102,45 @@ def criterion_row(maze: str, start: int, protocol: str, curves: list[list[dict]]
                                         for c in curves], **values)
 
 
-def compare_rows(out_dir: Path, cfg: Config, rl: RLConfig) -> list[dict]:
-    """The table's rows of every maze stored under ``out_dir``."""
-    units = list(stored_units(out_dir, identity(cfg, rl)).values())
-    by_group = group_rows(units, lambda u: (u["unit"]["maze"], u["unit"]["protocol"]))
-    database = out_dir / "pcnav" / "results.sqlite"
-    episodes = []
-    if database.is_file():
-        with ResultStore.read(database) as store:
-            episodes = store.episode_rows()
+def stored_units(folder: StudyFolder) -> list[UnitResult]:
+    """Every unit stored in the folder (none yet: []); units of another config or [rl]
+    section are refused."""
+    database = folder.path / UNITS_FILE
+    if not database.is_file():
+        return []
+    with UnitStore.read(database, identity(folder.cfg, folder.section),
+                        IDENTITY_DEFAULTS) as store:
+        return store.results()
+
+
+def pcnav_episodes(folder: StudyFolder) -> list[dict]:
+    """The episode rows of pcnav's sweep stored in the folder (none yet: [])."""
+    database = folder.path / "pcnav" / "results.sqlite"
+    if not database.is_file():
+        return []
+    with ResultStore.read(database) as store:
+        return store.episode_rows()
+
+
+def compare_rows(folder: StudyFolder) -> list[dict]:
+    """The table's rows of every maze stored in the folder."""
+    rl = folder.section
+    by_group = group_rows(stored_units(folder), lambda u: (u.unit["maze"], u.unit["protocol"]))
     rows = []
-    for maze, group in group_rows(episodes, lambda e: e["world"]).items():
-        cpu = [u["result"] for u in by_group.get((maze, "pcnav"), [])]
-        rows += pcnav_rows(maze, group, cpu, cfg.protocol.budgets[0])
+    for maze, group in group_rows(pcnav_episodes(folder), lambda e: e["world"]).items():
+        cpu = [u.result for u in by_group.get((maze, "pcnav"), [])]
+        rows += pcnav_rows(maze, group, cpu, folder.cfg.protocol.budgets[0])
     for (maze, protocol), group in by_group.items():
-        by_start = group_rows(group, lambda u: u["unit"]["start"])
+        by_start = group_rows(group, lambda u: u.unit["start"])
         if protocol == "same-experience":
-            rows += [same_experience_row(maze, k, [u["result"] for u in us])
+            rows += [same_experience_row(maze, k, [u.result for u in us])
                      for k, us in by_start.items()]
         elif protocol == "random-start":
-            curves = [u["result"]["curve"] for u in group]
+            curves = [u.result["curve"] for u in group]
             rows += [criterion_row(maze, int(k), protocol, curves, rl.steps)
                      for k in curves[0][0]["ratios"]]
         elif protocol == "fixed-start":
-            rows += [criterion_row(maze, k, protocol, [u["result"]["curve"] for u in us],
+            rows += [criterion_row(maze, k, protocol, [u.result["curve"] for u in us],
                                    rl.steps) for k, us in by_start.items()]
     return sorted(rows, key=lambda r: (r["maze"], r["start"], PROTOCOLS.index(r["protocol"])))
 
@@ -137,7 +151,8 @@ def _steps(value: float | None, reached: int | None, n: int, steps: int) -> str:
     return f"{value:,.0f}" + (f" ({reached}/{n})" if reached < n else "")
 
 
-def compare_markdown(rows: list[dict], cfg: Config, rl: RLConfig) -> str:
+def compare_markdown(rows: list[dict], folder: StudyFolder) -> str:
+    cfg, rl = folder.cfg, folder.section
     budget = format_budget(cfg.protocol.budgets[0])
     lines = [f"Extra step ratio from start k, median [Q1, Q3]: pcnav over "
              f"{cfg.protocol.trials} trials (episode k, RB = {budget}), PPO over {rl.seeds} "
@@ -178,87 +193,61 @@ def pooled_curve(curves: list[list[dict]]) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def plot_compare_rl(out_dir: Path, rows: list[dict], cfg: Config, rl: RLConfig):
-    """One panel per maze: extra step ratio against online env steps (log-log)."""
+def plot_compare_rl(rows: list[dict], maze: str, folder: StudyFolder, fig=None, ax=None):
+    """One maze's panel: extra step ratio against online env steps (log-log)."""
     from matplotlib import ticker
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
-    units = list(stored_units(out_dir, identity(cfg, rl)).values())
-    mazes = list(dict.fromkeys(r["maze"] for r in rows))
-    fig = Figure(figsize=(4.6 * len(mazes), 4.4), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(mazes), squeeze=False, sharex=True, sharey=True)[0]
-    with ResultStore.read(out_dir / "pcnav" / "results.sqlite") as store:
-        episodes = store.episode_rows()
-    for ax, maze in zip(axes, mazes, strict=True):
-        mine = [u for u in units if u["unit"]["maze"] == maze]
-        for protocol, color, label in (
-                ("random-start", "C0", "PPO, random starts, scored from 2-4 (median, IQR)"),
-                ("fixed-start", "C1", "PPO, trained and scored from start {} (median, IQR)")):
-            runs = [u for u in mine if u["unit"]["protocol"] == protocol]
-            curves = [u["result"]["curve"] for u in runs]
-            if curves:
-                label = label.format("/".join(sorted({str(u["unit"]["start"]) for u in runs})))
-                x, y = pooled_curve(curves)
-                q1, med, q3 = np.maximum(np.percentile(y, [25, 50, 75], axis=0), FLOOR)
-                ax.plot(x, med, "-", color=color, label=label)
-                ax.fill_between(x, q1, q3, color=color, alpha=0.2, linewidth=0)
-        same = [u for u in mine if u["unit"]["protocol"] == "same-experience"]
-        for k, marker in zip((2, 3, 4), "^sD", strict=False):
-            pts = [(u["result"]["env_steps"], np.median(u["result"]["ratios"]))
-                   for u in same if u["unit"]["start"] == k]
-            if pts:
-                px, py = np.array(pts).T
-                ax.scatter(px, np.maximum(py, FLOOR), marker=marker, s=22, color="C3",
-                           alpha=0.7, label=f"PPO, same experience, start {k}")
-        trials = group_rows([e for e in episodes if e["world"] == maze], lambda e: e["trial"])
-        for k, marker in zip((2, 3, 4), "^sD", strict=False):
-            pts = [(sum(e["actions"] for e in t if e["episode"] < k),
-                    next(e["extra_step_ratio"] for e in t if e["episode"] == k))
-                   for t in trials.values() if len(t) >= k]
-            if pts:
-                px, py = np.array(pts, dtype=float).T
-                ax.scatter(px, np.maximum(py, FLOOR), marker=marker, s=12, color="C2",
-                           alpha=0.35, linewidth=0,
-                           label="pcnav, one trial's episode k (light)" if k == 2 else None)
-                ax.scatter([np.median(px)], [max(np.median(py), FLOOR)], marker=marker, s=70,
-                           color="C2", edgecolor="black", label=f"pcnav, start {k} (median)")
-        for level in CRITERIA:
-            ax.axhline(level, color="0.6", linewidth=0.8, linestyle="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        label_log_ratio_axis(ax.yaxis)
-        ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: _steps_label(v)))
-        ax.xaxis.set_minor_formatter(ticker.NullFormatter())
-        ax.set_title(maze)
-        ax.set_xlabel("online env steps before the score (log)")
-        ax.grid(True, which="major", color="0.92")
-        ax.tick_params(labelleft=True)
-    axes[0].set_ylabel("extra step ratio from start k (log)")
-    handles = {}
-    for ax in axes:
-        handles.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
-    fig.legend(handles.values(), handles.keys(), loc="outside lower center",
-               ncols=min(4, 2 * len(mazes)),
-               fontsize=8, frameon=False)
-    return fig
+    fig, ax = new_axes(fig, ax, size=(4.6, 4.4))
+    mine = [u for u in stored_units(folder) if u.unit["maze"] == maze]
+    for protocol, color, label in (
+            ("random-start", "C0", "PPO, random starts, scored from 2-4 (median, IQR)"),
+            ("fixed-start", "C1", "PPO, trained and scored from start {} (median, IQR)")):
+        runs = [u for u in mine if u.unit["protocol"] == protocol]
+        curves = [u.result["curve"] for u in runs]
+        if curves:
+            label = label.format("/".join(sorted({str(u.unit["start"]) for u in runs})))
+            x, y = pooled_curve(curves)
+            q1, med, q3 = np.maximum(np.percentile(y, [25, 50, 75], axis=0), FLOOR)
+            ax.plot(x, med, "-", color=color, label=label)
+            ax.fill_between(x, q1, q3, color=color, alpha=0.2, linewidth=0)
+    same = [u for u in mine if u.unit["protocol"] == "same-experience"]
+    for k, marker in zip((2, 3, 4), "^sD", strict=False):
+        pts = [(u.result["env_steps"], np.median(u.result["ratios"]))
+               for u in same if u.unit["start"] == k]
+        if pts:
+            px, py = np.array(pts).T
+            ax.scatter(px, np.maximum(py, FLOOR), marker=marker, s=22, color="C3",
+                       alpha=0.7, label=f"PPO, same experience, start {k}")
+    episodes = [e for e in pcnav_episodes(folder) if e["world"] == maze]
+    trials = group_rows(episodes, lambda e: e["trial"])
+    for k, marker in zip((2, 3, 4), "^sD", strict=False):
+        pts = [(sum(e["actions"] for e in t if e["episode"] < k),
+                next(e["extra_step_ratio"] for e in t if e["episode"] == k))
+               for t in trials.values() if len(t) >= k]
+        if pts:
+            px, py = np.array(pts, dtype=float).T
+            ax.scatter(px, np.maximum(py, FLOOR), marker=marker, s=12, color="C2",
+                       alpha=0.35, linewidth=0,
+                       label="pcnav, one trial's episode k (light)" if k == 2 else None)
+            ax.scatter([np.median(px)], [max(np.median(py), FLOOR)], marker=marker, s=70,
+                       color="C2", edgecolor="black", label=f"pcnav, start {k} (median)")
+    for level in CRITERIA:
+        ax.axhline(level, color="0.6", linewidth=0.8, linestyle="--")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    label_log_ratio_axis(ax.yaxis)
+    ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: _steps_label(v)))
+    ax.xaxis.set_minor_formatter(ticker.NullFormatter())
+    ax.set_title(maze)
+    ax.set_xlabel("online env steps before the score (log)")
+    spec = ax.get_subplotspec()
+    if spec is None or spec.is_first_col():
+        ax.set_ylabel("extra step ratio from start k (log)")
+    ax.grid(True, which="major", color="0.92")
+    ax.tick_params(labelleft=True)
+    return fig, ax
 
 
 def _steps_label(value: float) -> str:
     """1000 -> '1k', 100000 -> '100k'."""
     return f"{value / 1000:g}k" if value >= 1000 else f"{value:g}"
-
-
-def write_compare_rl(out_dir: str | Path, cfg: Config, rl: RLConfig) -> list[Path]:
-    """compare_rl.csv, compare_rl.md and compare_rl.png in ``out_dir``."""
-    from pcnav.report.plots import save_figure
-
-    out_dir = Path(out_dir)
-    rows = compare_rows(out_dir, cfg, rl)
-    if not rows:
-        raise PcnavError(f"{out_dir}: no stored compare-rl results")
-    paths = [out_dir / f"compare_rl.{ext}" for ext in ("csv", "md", "png")]
-    write_rows(rows, COLUMNS, paths[0], paths[1], compare_markdown(rows, cfg, rl))
-    save_figure(plot_compare_rl(out_dir, rows, cfg, rl), paths[2])
-    return paths

@@ -1,31 +1,23 @@
 """The study ``pcnav compare-rl`` (pcnav.studies.compare_rl) is made of: its ``[rl]``
-section, read with the experiment config (:func:`load_study`), its units (a maze, a
-protocol, a start and a seed), their seeds, and the store of their results, one file per
-unit in ``OUT/units/``. Its runs (pcnav.studies.compare_rl) and its table and figure
-(pcnav.studies.compare_rl_report) both read it.
+section, read with the experiment config in one reading of the file (:func:`load_study`),
+its units (a maze, a protocol, a start and a seed), their seeds, and the identity a
+stored unit must have been run under (:func:`identity`; the units are stored in
+``OUT/units.sqlite``, pcnav.experiment.units). Its runs (pcnav.studies.compare_rl) and
+its table and figure (pcnav.studies.compare_rl_report) both read it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from pcnav.config import (
-    Config,
-    config_file,
-    load_config,
-    param,
-    parse_override,
-    section_from_dict,
-    study_section,
-)
-from pcnav.errors import ConfigError, PcnavError, critical_section
-from pcnav.files import atomic_path, tomllib
+from pcnav.config import Config, config_file, param, study_section
+from pcnav.config.loading import load_study_config
+from pcnav.errors import ConfigError
 
 PROTOCOLS = ("pcnav", "same-experience", "random-start", "fixed-start")
 """The units' protocols, in the table's order."""
@@ -66,22 +58,13 @@ class Unit:
         return f"{self.maze}_{self.protocol}_{self.start}_{self.seed}"
 
 
-def load_study(path: str | Path, overrides: list = (),
-               rl_overrides: dict | None = None) -> tuple[Config, RLConfig]:
-    """The experiment config (with ``overrides``, as load_config) and its ``[rl]`` section
-    (with the overrides' ``--set rl.key=value`` texts, then ``rl_overrides``: key -> value),
-    checked like any config section."""
-    rl_sets = [o for o in overrides if isinstance(o, str) and parse_override(o)[0] == "rl"]
-    cfg = load_config(path, [o for o in overrides if o not in rl_sets], study="rl")
+def load_study(path: str | Path, overrides: list = ()) -> tuple[Config, RLConfig]:
+    """The experiment config and its ``[rl]`` section from one reading of the file;
+    ``overrides`` as load_config's, those of ``rl`` keys (``--set rl.key=value``, or a
+    flag's ``("rl", key, value, flag)``) setting [rl], checked like any config section;
+    then what compare-rl needs of the two together."""
+    cfg, rl = load_study_config(path, overrides, "rl")
     source = config_file(path)
-    section = tomllib.loads(source.read_text(encoding="utf-8")).get("rl", {})
-    if isinstance(section, dict):
-        section = {**section, **{key: value for _, key, value in map(parse_override, rl_sets)},
-                   **(rl_overrides or {})}
-    try:
-        rl = section_from_dict(RLConfig, section, "rl")
-    except ConfigError as err:
-        raise ConfigError(f"{source}: {err}") from None
     budgets = cfg.protocol.budgets
     if len(budgets) != 1 or budgets[0] <= 0:
         raise ConfigError(f"{source}: protocol.budgets: compare-rl pairs PPO with one replay "
@@ -106,6 +89,11 @@ def identity(cfg: Config, rl: RLConfig) -> dict:
     return {"config": config, "rl": rl_dict}
 
 
+IDENTITY_DEFAULTS = identity(Config(), RLConfig())
+"""The identity of the defaults: a key a store lacks (stored before pcnav had it) matches
+when this run holds its default."""
+
+
 def unit_seeds(cfg: Config, unit: Unit) -> np.random.SeedSequence:
     """The unit's seed sequence: the experiment seed and the unit's identity."""
     return np.random.SeedSequence(cfg.protocol.seed, spawn_key=(
@@ -123,21 +111,3 @@ def plan_units(cfg: Config, rl: RLConfig, mazes: dict[str, int]) -> list[Unit]:
             units.append(Unit(maze, "random-start", 0, s))
             units += [Unit(maze, "fixed-start", k, s) for k in rl.fixed_starts if k in scored]
     return units
-
-
-def stored_units(out_dir: Path, ident: dict) -> dict[str, dict]:
-    """Unit name -> stored result; a unit stored under another config is an error."""
-    found = {}
-    for path in sorted((out_dir / "units").glob("*.json")):
-        data = json.loads(path.read_text(encoding="utf-8"))
-        if data["identity"] != ident:
-            raise PcnavError(f"{path}: stored under another config or [rl] section: use "
-                             "another --out, or move the folder aside")
-        found[path.stem] = data
-    return found
-
-
-def store_unit(out_dir: Path, unit: Unit, ident: dict, result: dict) -> None:
-    data = {"unit": dataclasses.asdict(unit), "identity": ident, "result": result}
-    with critical_section(), atomic_path(out_dir / "units" / f"{unit.name}.json") as tmp:
-        tmp.write_text(json.dumps(data), encoding="utf-8")
