@@ -1,6 +1,7 @@
 """``pcnav generalization``: one sweep per replay rule over a world suite, per clutter class."""
 
 import csv
+import dataclasses
 
 import pytest
 from sweep_helpers import TINY_WORLD, write_tiny_experiment
@@ -76,3 +77,36 @@ def test_the_figure_draws_every_rule_per_class():
     heights = sorted(round(p.get_height(), 6) for p in right.patches)
     assert heights == [0.0, 0.0, 0.0, 20.0, 20.0, 20.0]  # RB = 0 is not drawn
     assert left.get_yscale() == "log"
+
+
+def test_a_structured_suite_is_grouped_by_kind_and_arena(tmp_path):
+    from pcnav.studies.generalization import world_class
+
+    write_tiny_experiment(tmp_path)
+    tiny = load_world(tmp_path / "worlds" / "tiny.toml")
+    x0, x1, y0, y1 = tiny.arena
+    for name, label in (("u-trap-scale2-3", f"u-trap, {x1 - x0:g} x {y1 - y0:g} m"),
+                        ("rooms-scale1-1", f"rooms, {x1 - x0:g} x {y1 - y0:g} m"),
+                        ("tiny", "1 x 0.40 m"), ("rooms-scale1", "1 x 0.40 m")):
+        assert world_class(dataclasses.replace(tiny, name=name))[1] == label
+    keys = [world_class(dataclasses.replace(tiny, name=n))[0]
+            for n in ("walls-scale2-1", "rooms-scale1-1", "tiny")]
+    assert sorted(keys) == [keys[2], keys[1], keys[0]]  # clutter, then scale 1, then 2
+
+
+def test_one_rule_runs_rb_0_itself_and_counts_lost_episodes(tmp_path):
+    config = write_tiny_experiment(tmp_path)
+    config.write_text(config.read_text().replace("trials = 3", "trials = 2"))
+    out = tmp_path / "gen"
+    assert main(["generalization", str(config), "--out", str(out), "--workers", "1",
+                 "--no-progress", "--rule", "familiarity"]) == 0
+    with open(out / "generalization.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {(r["rule"], r["budget"]) for r in rows} == {("familiarity", "0"),
+                                                       ("familiarity", "1000")}
+    episodes = list(csv.DictReader(open(out / "familiarity" / "episodes.csv", newline="")))
+    for r in rows:
+        mine = [e for e in episodes if e["budget"] == r["budget"] and int(e["episode"]) >= 2]
+        assert int(r["lost"]) == sum(e["capped"] == "1" or float(e["extra_step_ratio"]) > 50
+                                     for e in mine)
+        assert int(r["contacts"]) == sum(int(e["contacts"]) for e in mine)

@@ -1,9 +1,11 @@
 """``pcnav generalization CONFIG``: the learner on a world suite under each replay rule,
-then the table and figure per clutter class (pcnav.studies.generalization).
+then the table and figure per world class: a structured suite's kind and arena size, or
+else the clutter class (pcnav.studies.generalization).
 
 One resumable sweep per rule in ``OUT/<rule>/`` (rerunning skips the stored trials),
 then ``generalization.csv``, ``generalization.md`` and ``generalization.png`` in OUT.
-``--rule`` (repeatable) picks rules (default: all); ``--trials`` sets protocol.trials;
+``--rule`` (repeatable) picks rules (default: all; RB = 0 runs under the first);
+``--trials`` sets protocol.trials;
 ``--tables-only`` runs nothing and tabulates what is stored.
 """
 
@@ -16,7 +18,7 @@ from pcnav.cli.options import add_variant_sweep_options, described, run_variant_
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "generalization", help="run a world suite under each replay rule, per clutter class",
+        "generalization", help="run a world suite under each replay rule, per world class",
         **described(__doc__))
     parser.add_argument("config", help="generalization config (TOML), e.g. "
                         "experiments/generalization.toml")

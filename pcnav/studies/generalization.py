@@ -4,13 +4,17 @@ A generalization config is an ordinary experiment config whose ``[protocol] worl
 world suite (``pcnav world suite``). The study runs it under each of the replay rules of
 :data:`RULES` (the paper's, the actor bound, the familiarity rule), one ordinary,
 resumable sweep per rule into ``OUT/<rule>/``; rules share their trial seeds. The rules
-differ only after a replay phase, so RB = 0 runs once, under the paper's rule. Then,
-from whatever is stored:
+differ only after a replay phase, so RB = 0 runs once, under the first rule asked for
+(the paper's, unless ``--rule`` names others). Worlds are grouped in classes: a
+structured suite's (``pcnav world suite --structured``, worlds named KIND-scaleK-I) by
+kind and arena size, any other world by its clutter class (wall count x wall length).
+Then, from whatever is stored:
 
-- ``generalization.csv`` / ``.md``: per rule, budget and clutter class (wall count x wall
-  length), the median extra step ratio of episodes 2-4 with its quartiles and the
-  capped share, and the same pooled over the suite;
-- ``generalization.png``: both per clutter class, one marker per rule.
+- ``generalization.csv`` / ``.md``: per rule, budget and class, the median extra step
+  ratio of episodes 2-4 with its quartiles, the capped share, the episodes capped or
+  above an extra step ratio of 50 (:data:`LOST`), and the wall contacts, then the same
+  pooled over the suite;
+- ``generalization.png``: the median and the capped share per class, one marker per rule.
 
     pcnav generalization experiments/generalization.toml [--out DIR] [--workers N]
         [--trials N] [--rule R]... [--set section.key=value]... [--tables-only]
@@ -18,6 +22,7 @@ from whatever is stored:
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +42,14 @@ RULES: dict[str, dict[tuple[str, str], object]] = {
 """The replay rules compared: the config keys each sets (everything else is the config's)."""
 
 COLUMNS = ("rule", "budget", "clutter", "walls", "wall_length", "worlds", "episodes",
-           "capped", "capped_share", "median", "q1", "q3")
+           "capped", "capped_share", "lost", "contacts", "median", "q1", "q3")
+
+LOST = 50.0
+"""An episode of extra step ratio above this counts with the capped ones in ``lost``,
+whatever the config's cap (a cap that follows the world can be far above 4000)."""
+
+STRUCTURED_NAME = re.compile(r"^(?P<kind>[a-z][a-z-]*)-scale(?P<scale>\d+)-\d+$")
+"""The names ``pcnav world suite --structured`` gives its worlds: KIND-scaleK-I."""
 
 FLOOR = 0.02
 """The figure's lowest extra step ratio (a log axis has no 0)."""
@@ -54,11 +66,11 @@ def rules_of(names: list[str] | None) -> list[str]:
     return list(names or RULES)
 
 
-def rule_config(cfg: Config, rule: str) -> Config:
-    """The ordinary config of one rule; only the paper's rule keeps RB = 0."""
+def rule_config(cfg: Config, rule: str, first: bool) -> Config:
+    """The ordinary config of one rule; only the first rule run keeps RB = 0."""
     for (section, key), value in RULES[rule].items():
         cfg = cfg.replace(section, **{key: value})
-    if rule != "paper":
+    if not first:
         cfg = cfg.replace("protocol", budgets=[b for b in cfg.protocol.budgets if b > 0])
     return cfg
 
@@ -76,22 +88,36 @@ def clutter_label(walls: int, length: float) -> str:
     return "no walls" if walls == 0 else f"{walls} x {length:.2f} m"
 
 
+def world_class(world) -> tuple[tuple, str]:
+    """(sort key, label) of a world's class: a structured suite's world by its kind and
+    arena size (after every clutter class), any other by its clutter class (by wall
+    length, then count: the open arena first)."""
+    walls, length = clutter_class(world)
+    match = STRUCTURED_NAME.match(world.name)
+    if match is None:
+        return (0, length, walls), clutter_label(walls, length)
+    x0, x1, y0, y1 = world.arena
+    return ((1, int(match["scale"]), match["kind"]),
+            f"{match['kind']}, {x1 - x0:g} x {y1 - y0:g} m")
+
+
 def run_generalization(cfg: Config, out_dir: str | Path, rules: list[str], *,
                        source: str = "<config>", workers: int | None = None,
                        progress: bool = True) -> list[Path]:
     """Run (or resume) every rule's sweep, then write the table and the figure."""
-    run_variants({rule: rule_config(cfg, rule) for rule in rules}, out_dir, source=source,
-                 workers=workers, progress=progress)
+    run_variants({rule: rule_config(cfg, rule, k == 0) for k, rule in enumerate(rules)},
+                 out_dir, source=source, workers=workers, progress=progress)
     return write_generalization(cfg, out_dir, rules)
 
 
 def generalization_rows(cfg: Config, out_dir: str | Path, rules: list[str]) -> list[dict]:
-    """The table: one row per rule x budget x clutter class stored under ``out_dir``,
-    then one pooled over every class."""
-    classes = {}
+    """The table: one row per rule x budget x class stored under ``out_dir``, then one
+    pooled over every class."""
+    classes, clutter = {}, {}
     for path in cfg.protocol.worlds:
         world = load_world(world_file(path))
-        classes[world.name] = clutter_class(world)
+        classes[world.name] = world_class(world)
+        clutter.setdefault(classes[world.name], clutter_class(world))
     rows = []
     for rule in rules:
         database = Path(out_dir) / rule / "results.sqlite"
@@ -101,10 +127,8 @@ def generalization_rows(cfg: Config, out_dir: str | Path, rules: list[str]) -> l
             later = [r for r in store.episode_rows() if r["episode"] >= 2]
         for budget, group in sorted(group_rows(later, lambda r: r["budget"]).items()):
             by_class = group_rows(group, lambda r: classes.get(r["world"]))
-            # Classes by wall length, then wall count: the open arena first.
-            for key in sorted((k for k in by_class if k is not None),
-                              key=lambda k: (k[1], k[0])):
-                rows.append(_summary(rule, budget, clutter_label(*key), key, by_class[key]))
+            for key in sorted(k for k in by_class if k is not None):
+                rows.append(_summary(rule, budget, key[1], clutter[key], by_class[key]))
             rows.append(_summary(rule, budget, ALL, (None, None),
                                  [r for r in group if r["world"] in classes]))
     return rows
@@ -116,30 +140,35 @@ def _summary(rule: str, budget: int, label: str, key, episodes: list[dict]) -> d
     return {"rule": rule, "budget": budget, "clutter": label, "walls": key[0],
             "wall_length": key[1], "worlds": len({r["world"] for r in episodes}),
             "episodes": len(episodes), "capped": capped,
-            "capped_share": capped / len(episodes), "median": median, "q1": q1, "q3": q3}
+            "capped_share": capped / len(episodes),
+            "lost": sum(bool(r["capped"]) or r["extra_step_ratio"] > LOST for r in episodes),
+            "contacts": sum(int(r["contacts"]) for r in episodes),
+            "median": median, "q1": q1, "q3": q3}
 
 
 def generalization_markdown(rows: list[dict], cap: int, per_optimum: float = 0.0) -> str:
     """The table of :func:`generalization_rows`; cap, per_optimum: protocol.max_actions
     and protocol.cap_per_optimum."""
-    lines = ["Episodes 2-4 of every trial: median extra step ratio [Q1, Q3], and the capped "
+    lines = ["Episodes 2-4 of every trial: median extra step ratio [Q1, Q3]; the capped "
              f"episodes (stopped at the cap of {cap_words(cap, per_optimum)} before the "
-             "goal) out of all, per "
-             "clutter class (wall count x wall length). RB = 0 is run once: the rules differ "
-             "only after replay.", "",
-             "| rule | RB | clutter class | worlds | episodes | median [Q1, Q3] | capped |",
-             "|---" * 7 + "|"]
+             f"goal) out of all; lost: those capped or above an extra step ratio of "
+             f"{LOST:g}; the wall contacts. Per class: a structured suite's kind and arena "
+             "size, or else the clutter class (wall count x wall length). RB = 0 is run "
+             "once: the rules differ only after replay.", "",
+             "| rule | RB | class | worlds | episodes | median [Q1, Q3] | capped | lost "
+             "| contacts |", "|---" * 9 + "|"]
     for r in rows:
         label = f"**{r['clutter']}**" if r["clutter"] == ALL else r["clutter"]
         lines.append(f"| {r['rule']} | {format_budget(r['budget'])} | {label} | {r['worlds']} "
                      f"| {r['episodes']} | {r['median']:.2f} [{r['q1']:.2f}, {r['q3']:.2f}] "
-                     f"| {r['capped']} ({100 * r['capped_share']:.1f} %) |")
+                     f"| {r['capped']} ({100 * r['capped_share']:.1f} %) | {r['lost']} "
+                     f"| {r['contacts']} |")
     return "\n".join(lines) + "\n"
 
 
 def plot_generalization(rows: list[dict], fig=None, axes=None):
-    """Two panels per clutter class, for the replay budget(s) above 0: the median extra
-    step ratio of episodes 2-4 with its interquartile range, and the capped share (%)."""
+    """Two panels per class, for the replay budget(s) above 0: the median extra step
+    ratio of episodes 2-4 with its interquartile range, and the capped share (%)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -172,7 +201,9 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
     axes[1].set_ylabel("episodes 2-4 capped (%)")
     for ax in axes:
         ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right")
-        ax.set_xlabel("clutter class (walls x wall length)")
+        ax.set_xlabel("world class (kind and arena, or walls x wall length)"
+                      if any("," in label for label in labels)
+                      else "clutter class (walls x wall length)")
         ax.legend(fontsize=7)
     return fig, axes
 
