@@ -13,12 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import (
-    add_variant_sweep_options,
-    described,
-    number,
-    run_variant_sweep_command,
-)
+from pcnav.cli.options import add_variant_sweep_options, described, number, run_study_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -39,20 +34,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def noise_sweep(args: argparse.Namespace) -> int:
-    from pcnav.studies.noise_sweep import (
-        levels_of,
-        localizations_of,
-        run_noise_sweep,
-        write_noise_sweep,
-    )
+    from pcnav.studies.noise_sweep import NOISE_SWEEP
 
-    overrides = ([("robot", "noise_levels", [number("--level", level) for level in args.level],
-                   " ".join(f"--level {level}" for level in args.level))] if args.level else [])
+    flags = ([("robot", "noise_levels", [number("--level", level) for level in args.level],
+               " ".join(f"--level {level}" for level in args.level))] if args.level else [])
     if args.localization:
-        overrides.append(("robot", "localizations", args.localization,
-                          " ".join(f"--localization {name}" for name in args.localization)))
-    return run_variant_sweep_command(
-        args, overrides, run=run_noise_sweep,
-        write=lambda out, variants: write_noise_sweep(out, *variants),
-        variants_of=lambda cfg: (levels_of(cfg, args.config), localizations_of(cfg, args.config)),
-        what="odometry noise")
+        flags.append(("robot", "localizations", args.localization,
+                      " ".join(f"--localization {name}" for name in args.localization)))
+    return run_study_command(args, NOISE_SWEEP, flags, what="odometry noise")

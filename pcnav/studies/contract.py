@@ -1,5 +1,5 @@
 """The study contract: what a study implements, and the one run and writer that serve
-every study (budget-curve and compare-rl are two).
+every study (budget-curve, noise-sweep, compare-rl).
 
 A study is its variants, perhaps units of its own, and what it makes of their results:
 
@@ -13,13 +13,15 @@ A study is its variants, perhaps units of its own, and what it makes of their re
 - ``rows(folder)``: its table, from whatever is stored in its :class:`StudyFolder`;
 - ``markdown(rows, folder)``: that table as markdown;
 - ``plot(rows, world, folder, fig, ax)``: one world's panel, drawn on the axes it is
-  given (or new ones), returning ``(fig, ax)``.
+  given (or new ones), returning ``(fig, ax)``; or, for a figure that is not one panel
+  per world, ``figure(rows, folder)``: the whole figure (noise-sweep's two panels against
+  the level, generalization's two per world class).
 
 Its runs are ordinary resumable sweeps, one per variant into ``OUT/<variant>/``
 (pcnav.experiment.sweep.run_variants), and its units, into ``OUT/units.sqlite``
 (pcnav.experiment.units.run_units): the shared backend and result stores bring
-resume, workers and determinism. Its files: ``NAME.csv``, ``NAME.md`` and ``NAME.png``
-(one panel per world) in OUT.
+resume, workers and determinism. Its files: ``NAME.csv``, ``NAME.md`` and
+``NAME.png`` (one panel per world, or its ``figure``) in OUT.
 """
 
 from __future__ import annotations
@@ -78,9 +80,10 @@ def load_plain(path: str | Path, overrides: list) -> tuple[Config, None]:
 @dataclass(frozen=True)
 class Study:
     """A study (module docstring); ``name``: its files' stem; ``variants``: what its
-    variants are, for messages; ``panel``: inches per panel; ``panels``: the rows' column
-    that names a panel's world; ``shared_axes``: its panels share their axes;
-    ``figure_legend``: one legend below the panels instead of one in each."""
+    variants are, for messages; ``plot`` or ``figure``: its figure, one panel per world
+    or drawn whole (exactly one of the two); ``panel``: inches per panel; ``panels``: the
+    rows' column that names a panel's world; ``shared_axes``: its panels share their
+    axes; ``figure_legend``: one legend below the panels instead of one in each."""
 
     name: str
     variants: str
@@ -89,13 +92,19 @@ class Study:
     configure: Callable[[Config, str], Config]
     rows: Callable[[StudyFolder], list[dict]]
     markdown: Callable[[list[dict], StudyFolder], str]
-    plot: Callable
+    plot: Callable | None = None
     panel: tuple[float, float] = (6.0, 4.4)
     load: Callable[[str | Path, list], tuple[Config, Any]] = load_plain
     units: StudyUnits | None = None
     panels: str = "world"
     shared_axes: bool = False
     figure_legend: bool = False
+    figure: Callable[[list[dict], StudyFolder], Any] | None = None
+
+    def __post_init__(self) -> None:
+        if (self.plot is None) == (self.figure is None):
+            raise TypeError(f"study {self.name}: give plot (one panel per world) or "
+                            "figure (the whole figure), not both or neither")
 
 
 def study_folder(study: Study, out_dir: str | Path, cfg: Config,
@@ -131,9 +140,6 @@ def run_study(study: Study, cfg: Config, out_dir: str | Path, *, section: Any = 
 
 def write_study(study: Study, folder: StudyFolder) -> list[Path]:
     """NAME.csv, NAME.md and NAME.png in the folder, from what is stored there."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     from pcnav.report.plots import save_figure
 
     out_dir = folder.path
@@ -143,6 +149,17 @@ def write_study(study: Study, folder: StudyFolder) -> list[Path]:
                          f"{', '.join(folder.variants)}")
     table_csv, table_md, png = (out_dir / f"{study.name}.{ext}" for ext in ("csv", "md", "png"))
     write_rows(rows, study.columns, table_csv, table_md, study.markdown(rows, folder))
+    fig = (study.figure(rows, folder) if study.figure is not None
+           else _panel_per_world(study, rows, folder))
+    save_figure(fig, png)
+    return [table_csv, table_md, png]
+
+
+def _panel_per_world(study: Study, rows: list[dict], folder: StudyFolder) -> Any:
+    """The figure of a study that draws one panel per world (``plot``), side by side."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     worlds = list(dict.fromkeys(r[study.panels] for r in rows))
     fig = Figure(figsize=(study.panel[0] * len(worlds), study.panel[1]), layout="constrained")
     FigureCanvasAgg(fig)
@@ -156,5 +173,4 @@ def write_study(study: Study, folder: StudyFolder) -> list[Path]:
             handles.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
         fig.legend(handles.values(), handles.keys(), loc="outside lower center",
                    ncols=min(4, 2 * len(worlds)), fontsize=8, frameon=False)
-    save_figure(fig, png)
-    return [table_csv, table_md, png]
+    return fig

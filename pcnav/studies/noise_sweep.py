@@ -20,6 +20,10 @@ neither the noise nor the scanner). Then, from whatever is stored in those folde
 - ``odometry_noise.png``: both medians (with their interquartile bands) against the
   noise level, one line per localizer, world and budget.
 
+The study keeps the study contract (:data:`NOISE_SWEEP`, pcnav.studies.contract: run
+with ``run_study``, tabulated with ``write_study``); its variants are the levels x
+localizers, and its figure is drawn whole (``figure``: two panels against the level).
+
     pcnav noise-sweep experiments/odometry_noise.toml [--out DIR] [--workers N]
         [--trials N] [--level P]... [--set section.key=value]... [--tables-only]
 """
@@ -30,11 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pcnav.config import Config
-from pcnav.errors import ConfigError, PcnavError
+from pcnav.config import Config, load_config
+from pcnav.errors import ConfigError
 from pcnav.experiment.store import ResultStore
-from pcnav.experiment.sweep import run_variants
-from pcnav.report.tables import format_budget, group_rows, quartiles, write_rows
+from pcnav.report.tables import format_budget, group_rows, quartiles
+from pcnav.studies.contract import Study
 
 COLUMNS = ("level", "localization", "world", "budget", "episodes", "capped", "with_contacts",
            "ratio_median", "ratio_q1", "ratio_q3", "error_median", "error_q1", "error_q3",
@@ -74,15 +78,18 @@ def level_config(cfg: Config, level: float, localization: str | None = None) -> 
                        localizations=[], localization=localization or cfg.robot.localization)
 
 
-def run_noise_sweep(cfg: Config, out_dir: str | Path, *, source: str = "<config>",
-                    workers: int | None = None, progress: bool = True) -> list[Path]:
-    """Run (or resume) every level's and localizer's sweep, then write the table and the
-    figure."""
-    levels, localizations = levels_of(cfg, source), localizations_of(cfg, source)
-    run_variants({level_name(level, loc): level_config(cfg, level, loc)
-                  for level in levels for loc in localizations}, out_dir,
-                 source=source, workers=workers, progress=progress)
-    return write_noise_sweep(out_dir, levels, localizations)
+def load_noise_sweep(path: str | Path, overrides: list) -> tuple[Config, None]:
+    """The sweep's config, its levels and localizers checked (errors name ``path``)."""
+    cfg = load_config(path, overrides)
+    levels_of(cfg, str(path))
+    localizations_of(cfg, str(path))
+    return cfg, None
+
+
+def sweeps_of(cfg: Config) -> dict[str, tuple[float, str]]:
+    """Each sweep's folder name -> its level and localizer, level by level."""
+    return {level_name(level, loc): (level, loc)
+            for level in levels_of(cfg) for loc in localizations_of(cfg)}
 
 
 def final_odometry_error(true_xy: np.ndarray, odometry_xy: np.ndarray) -> float:
@@ -183,18 +190,12 @@ def plot_noise_sweep(rows: list[dict], fig=None, axes=None):
     return fig, axes
 
 
-def write_noise_sweep(out_dir: str | Path, levels: list[float],
-                      localizations: list[str] = ("odometry",)) -> list[Path]:
-    """odometry_noise.csv, odometry_noise.md and odometry_noise.png in ``out_dir``."""
-    from pcnav.report.plots import save_figure
-
-    out_dir = Path(out_dir)
-    rows = noise_rows(out_dir, levels, localizations)
-    if not rows:
-        raise PcnavError(f"{out_dir}: no stored results of noise levels "
-                         f"{', '.join(f'{v:g}' for v in levels)}")
-    table_csv, table_md, png = (out_dir / f"odometry_noise.{ext}" for ext in ("csv", "md", "png"))
-    write_rows(rows, COLUMNS, table_csv, table_md, noise_markdown(rows))
-    fig, _ = plot_noise_sweep(rows)
-    save_figure(fig, png)
-    return [table_csv, table_md, png]
+NOISE_SWEEP = Study(
+    "odometry_noise", "sweeps", COLUMNS,
+    variants_of=lambda cfg: list(sweeps_of(cfg)),
+    configure=lambda cfg, sweep: level_config(cfg, *sweeps_of(cfg)[sweep]),
+    rows=lambda folder: noise_rows(folder.path, levels_of(folder.cfg),
+                                   localizations_of(folder.cfg)),
+    markdown=lambda rows, folder: noise_markdown(rows),
+    figure=lambda rows, folder: plot_noise_sweep(rows)[0], load=load_noise_sweep)
+"""The noise sweep, as the study contract has it: one sweep per level and localizer."""
