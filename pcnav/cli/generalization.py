@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from pcnav.cli.options import add_variant_sweep_options, described, run_variant_sweep_command
+from pcnav.cli.options import add_variant_sweep_options, described, run_study_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,14 +30,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def generalization(args: argparse.Namespace) -> int:
-    from pcnav.studies.generalization import (
-        rules_of,
-        run_generalization,
-        write_generalization,
-    )
+    from pcnav.studies.generalization import generalization_study
 
-    rules = rules_of(args.rule)
-    return run_variant_sweep_command(
-        args, [], what="generalization", variants_of=lambda cfg: (cfg, rules),
-        run=lambda cfg, out, **kw: run_generalization(cfg, out, rules, **kw),
-        write=lambda out, variants: write_generalization(variants[0], out, variants[1]))
+    return run_study_command(args, generalization_study(args.rule), what="generalization")

@@ -1,7 +1,7 @@
 """What several commands share: flags parsed once into numbers, the default results
-folder, the options and body of the commands that run one sweep per variant of a
-config (noise-sweep: per noise level), and the one body of every command of a study
-that keeps the study contract (budget-curve, compare-rl: :func:`run_study_command`).
+folder, the options of the study commands, and the one body of every study command
+(budget-curve, noise-sweep, generalization, compare-rl: :func:`run_study_command`, for
+any study of the study contract).
 
 A flag's parsed value reaches the config as a ``(section, key, value)`` override (see
 :func:`pcnav.config.load_config`), checked there like a value in the file.
@@ -14,7 +14,6 @@ import math
 import re
 from pathlib import Path
 
-from pcnav.config import load_config
 from pcnav.errors import PcnavError
 
 
@@ -119,44 +118,18 @@ def add_study_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_variant_sweep_options(parser: argparse.ArgumentParser, variant: str) -> None:
-    """The options of the commands that run one sweep per variant of a config."""
+    """The options of the study commands that run one sweep per variant of a config."""
     parser.add_argument("--workers", help="local worker processes (default: number of cores)")
     parser.add_argument("--trials", help=f"trials per world, budget and {variant} "
                         "(protocol.trials)")
     add_study_options(parser)
 
 
-def run_variant_sweep_command(args: argparse.Namespace, variant_overrides: list, *,
-                              run, write, variants_of, what: str) -> int:
-    """The body of a command made with :func:`add_variant_sweep_options`: load the config
-    (with --set, --trials and ``variant_overrides``), then run (or, with --tables-only,
-    only tabulate) the sweeps into --out; prints where the table and figure are.
-
-    run(cfg, out, source=, workers=, progress=) and write(out, variants) return the paths
-    written; variants_of(cfg) lists the config's variants."""
-    overrides = list(args.overrides)
-    if args.trials is not None:
-        overrides.append(f"protocol.trials={args.trials}")
-    cfg = load_config(args.config, overrides + variant_overrides)
-    workers = parse_workers(args.workers)
-    out = results_folder(args.out, args.config)
-    if args.tables_only:
-        from pcnav.experiment.folder import check_out_dir
-
-        check_out_dir(out, study=True)  # its tables go only into a folder of pcnav's
-        paths = write(out, variants_of(cfg))
-    else:
-        paths = run(cfg, out, source=args.config, workers=workers,
-                    progress=not args.no_progress)
-    print(f"{what}: " + ", ".join(map(str, paths)))
-    return 0
-
-
 def run_study_command(args: argparse.Namespace, study, flags: list = (), *,
                       what: str) -> int:
     """The body of the command of a study of the study contract
     (pcnav.studies.contract.Study): its config read once (with --set, --trials and the
-    command's ``overrides``), then its runs (or, with --tables-only, only its table and
+    command's ``flags``), then its runs (or, with --tables-only, only its table and
     figure from what is stored) in --out; prints where the table and figure are.
     ``flags``: the command's own flags as overrides, (section, key, value, flag) tuples."""
     from pcnav.studies.contract import run_study, study_folder, write_study

@@ -16,6 +16,10 @@ Then, from whatever is stored:
   pooled over the suite;
 - ``generalization.png``: the median and the capped share per class, one marker per rule.
 
+The study keeps the study contract (:func:`generalization_study`, pcnav.studies.contract:
+run with ``run_study``, tabulated with ``write_study``); its variants are the rules, and
+its figure is drawn whole (``figure``: two panels per class).
+
     pcnav generalization experiments/generalization.toml [--out DIR] [--workers N]
         [--trials N] [--rule R]... [--set section.key=value]... [--tables-only]
 """
@@ -28,11 +32,11 @@ from pathlib import Path
 import numpy as np
 
 from pcnav.config import Config, world_file
-from pcnav.errors import ConfigError, PcnavError
+from pcnav.errors import ConfigError
 from pcnav.experiment.store import ResultStore
-from pcnav.experiment.sweep import run_variants
-from pcnav.report.tables import cap_words, format_budget, group_rows, quartiles, write_rows
+from pcnav.report.tables import cap_words, format_budget, group_rows, quartiles
 from pcnav.sim.world import load_world
+from pcnav.studies.contract import Study
 
 RULES: dict[str, dict[tuple[str, str], object]] = {
     "paper": {("replay", "actor_bound"): 0.0, ("learning", "familiarity"): False},
@@ -99,15 +103,6 @@ def world_class(world) -> tuple[tuple, str]:
     x0, x1, y0, y1 = world.arena
     return ((1, int(match["scale"]), match["kind"]),
             f"{match['kind']}, {x1 - x0:g} x {y1 - y0:g} m")
-
-
-def run_generalization(cfg: Config, out_dir: str | Path, rules: list[str], *,
-                       source: str = "<config>", workers: int | None = None,
-                       progress: bool = True) -> list[Path]:
-    """Run (or resume) every rule's sweep, then write the table and the figure."""
-    run_variants({rule: rule_config(cfg, rule, k == 0) for k, rule in enumerate(rules)},
-                 out_dir, source=source, workers=workers, progress=progress)
-    return write_generalization(cfg, out_dir, rules)
 
 
 def generalization_rows(cfg: Config, out_dir: str | Path, rules: list[str]) -> list[dict]:
@@ -208,18 +203,18 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
     return fig, axes
 
 
-def write_generalization(cfg: Config, out_dir: str | Path, rules: list[str]) -> list[Path]:
-    """generalization.csv, generalization.md and generalization.png in ``out_dir``."""
-    from pcnav.report.plots import save_figure
+def generalization_study(rules: list[str] | None = None) -> Study:
+    """The study, as the study contract has it: one sweep per rule of ``rules`` (checked;
+    default every rule of :data:`RULES`), RB = 0 under the first."""
+    rules = rules_of(rules)
+    return Study(
+        "generalization", "rules", COLUMNS, variants_of=lambda cfg: list(rules),
+        configure=lambda cfg, rule: rule_config(cfg, rule, rule == rules[0]),
+        rows=lambda folder: generalization_rows(folder.cfg, folder.path, folder.variants),
+        markdown=lambda rows, folder: generalization_markdown(
+            rows, folder.cfg.protocol.max_actions, folder.cfg.protocol.cap_per_optimum),
+        figure=lambda rows, folder: plot_generalization(rows)[0])
 
-    out_dir = Path(out_dir)
-    rows = generalization_rows(cfg, out_dir, rules)
-    if not rows:
-        raise PcnavError(f"{out_dir}: no stored results of the rules {', '.join(rules)}")
-    paths = [out_dir / f"generalization.{ext}" for ext in ("csv", "md", "png")]
-    write_rows(rows, COLUMNS, paths[0], paths[1],
-               generalization_markdown(rows, cfg.protocol.max_actions,
-                                       cfg.protocol.cap_per_optimum))
-    fig, _ = plot_generalization(rows)
-    save_figure(fig, paths[2])
-    return paths
+
+GENERALIZATION = generalization_study()
+"""The study under every rule of :data:`RULES`."""
