@@ -1,7 +1,7 @@
 """``pcnav compare-rl`` (pcnav.studies.compare_rl, rl_agent, compare_rl_report): the start
 schedule, the rollout split, scoring a known trajectory, seeded reproducibility, the
 whole study on a tiny budget on the shared backend and unit store (tabulated, drawn,
-its config read once, resumed after SIGKILL, the same on 1 or 2 workers) and its bad
+its config read once, resumed after SIGKILL, the same on 1 or 2 workers or Dask) and its bad
 input. Needs the rl extra, which CI installs (.ci/run)."""
 
 import builtins
@@ -239,6 +239,21 @@ def test_two_workers_give_the_same_results(reference, tmp_path):
     config, out, _ = reference
     assert compare(config, tmp_path / "two", "--workers", "2") == 0
     same_results(tmp_path / "two", out)
+
+
+def test_a_dask_cluster_gives_the_same_results(reference, tmp_path, capsys):
+    from distributed import LocalCluster
+
+    config, out, _ = reference
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        assert compare(config, tmp_path / "dask", "--scheduler", cluster.scheduler_address) == 0
+        address = cluster.scheduler_address
+    printed = capsys.readouterr().out
+    # pcnav's sweep and the units both ran there.
+    assert f"trials to run on Dask scheduler {address}" in printed
+    assert f"compare-rl units to run on Dask scheduler {address}" in printed
+    same_results(tmp_path / "dask", out)
 
 
 def stored_units(database):

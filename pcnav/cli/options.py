@@ -106,9 +106,12 @@ def results_folder(out: str | None, config: str | Path) -> Path:
 
 
 def add_study_options(parser: argparse.ArgumentParser) -> None:
-    """--out, --set, --tables-only and --no-progress, as every study command has them."""
+    """--out, --scheduler, --set, --tables-only and --no-progress, as every study command
+    has them."""
     parser.add_argument("--out", help="results folder (default: results/<config stem>): a new "
                         "or empty folder, or one pcnav wrote before")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the study on a Dask cluster, e.g. tcp://host:8786")
     parser.add_argument("--set", action="append", default=[], dest="overrides",
                         metavar="SECTION.KEY=VALUE", help="override any config value "
                         "(repeatable)")
@@ -130,8 +133,9 @@ def run_study_command(args: argparse.Namespace, study, flags: list = (), *,
     """The body of the command of a study of the study contract
     (pcnav.studies.contract.Study): its config read once (with --set, --trials and the
     command's ``flags``), then its runs (or, with --tables-only, only its table and
-    figure from what is stored) in --out; prints where the table and figure are.
-    ``flags``: the command's own flags as overrides, (section, key, value, flag) tuples."""
+    figure from what is stored) in --out, on --workers or the Dask cluster at
+    --scheduler; prints where the table and figure are. ``flags``: the command's own
+    flags as overrides, (section, key, value, flag) tuples."""
     from pcnav.studies.contract import run_study, study_folder, write_study
 
     overrides = list(args.overrides)
@@ -148,6 +152,7 @@ def run_study_command(args: argparse.Namespace, study, flags: list = (), *,
         paths = write_study(study, study_folder(study, out, cfg, section))
     else:
         paths = run_study(study, cfg, out, section=section, source=args.config,
-                          workers=workers, progress=not args.no_progress)
+                          workers=workers, scheduler=args.scheduler,
+                          progress=not args.no_progress)
     print(f"{what}: " + ", ".join(map(str, paths)))
     return 0

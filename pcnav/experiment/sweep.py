@@ -383,12 +383,13 @@ def _group_line(store: ResultStore, specs: Sequence[TrialSpec], world: str, budg
 
 
 def run_variants(variants: dict[str, Config], out_dir: str | Path, *, source: str = "<config>",
-                 workers: int | None = None, progress: bool = True) -> None:
+                 workers: int | None = None, scheduler: str | None = None,
+                 progress: bool = True) -> None:
     """Run (or resume) one ordinary sweep per variant of a config, each into
     ``out_dir/<name>/`` with the identity checks of ``pcnav run`` (the budget curve's
-    strategies, the noise sweep's levels)."""
+    strategies, the noise sweep's levels), on ``workers`` or the Dask ``scheduler``."""
     with output_folder(out_dir, study=True):
         for name, cfg in variants.items():
             print(f"--- {name}", flush=True)
             run_sweep(cfg, Path(out_dir) / name, source=source, workers=workers,
-                      figures=False, progress=progress)
+                      scheduler=scheduler, figures=False, progress=progress)

@@ -1,5 +1,5 @@
 """The study contract: what a study implements, and the one run and writer that serve
-every study (budget-curve, noise-sweep, compare-rl).
+every study (budget-curve, noise-sweep, generalization, compare-rl).
 
 A study is its variants, perhaps units of its own, and what it makes of their results:
 
@@ -20,7 +20,7 @@ A study is its variants, perhaps units of its own, and what it makes of their re
 Its runs are ordinary resumable sweeps, one per variant into ``OUT/<variant>/``
 (pcnav.experiment.sweep.run_variants), and its units, into ``OUT/units.sqlite``
 (pcnav.experiment.units.run_units): the shared backend and result stores bring
-resume, workers and determinism. Its files: ``NAME.csv``, ``NAME.md`` and
+resume, workers, Dask and determinism. Its files: ``NAME.csv``, ``NAME.md`` and
 ``NAME.png`` (one panel per world, or its ``figure``) in OUT.
 """
 
@@ -115,9 +115,10 @@ def study_folder(study: Study, out_dir: str | Path, cfg: Config,
 
 def run_study(study: Study, cfg: Config, out_dir: str | Path, *, section: Any = None,
               source: str = "<config>", workers: int | None = None,
-              progress: bool = True) -> list[Path]:
+              scheduler: str | None = None, progress: bool = True) -> list[Path]:
     """Run (or resume) every variant's sweep and the study's units, then write its table
-    and figure. A folder that holds units of another config is refused before any work."""
+    and figure: on ``workers`` local processes, or on the Dask cluster at ``scheduler``.
+    A folder that holds units of another config is refused before any work."""
     folder = study_folder(study, out_dir, cfg, section)
     variants = {v: study.configure(cfg, v) for v in folder.variants}
     units = study.units
@@ -126,13 +127,15 @@ def run_study(study: Study, cfg: Config, out_dir: str | Path, *, section: Any = 
         check_out_dir(folder.path, study=True)
         identity, defaults = units.identity(folder)
         UnitStore.check(folder.path / UNITS_FILE, identity, defaults)
-    run_variants(variants, out_dir, source=source, workers=workers, progress=progress)
+    run_variants(variants, out_dir, source=source, workers=workers, scheduler=scheduler,
+                 progress=progress)
     if units is not None:
         session = validate(cfg, source)
         try:
             planned = replace(folder, cfg=session.cfg)  # the worlds by their files
             run_units(units.plan(planned, session), folder.path, identity, defaults,
-                      cfg=session.cfg, workers=workers, progress=progress, what=units.what)
+                      cfg=session.cfg, workers=workers, scheduler=scheduler,
+                      progress=progress, what=units.what)
         finally:
             session.close()
     return write_study(study, folder)
