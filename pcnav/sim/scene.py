@@ -142,7 +142,9 @@ class Scene:
         return self._shapes[key]
 
     def load_world(self, world: World) -> None:
-        """Replace the walls by ``world``'s; shapes no longer used are freed."""
+        """Replace the walls by ``world``'s. Shapes are kept for the next world: Bullet
+        refuses to remove one that a removed body of maximal coordinates used ("Don't
+        remove collision shape: it is used", on the terminal), so freeing them freed nothing."""
         c = self.client
         for body in self.walls:
             c.removeBody(body)
@@ -157,11 +159,6 @@ class Scene:
                                      useMaximalCoordinates=True)
             c.setCollisionFilterGroupMask(body, -1, WALL_GROUP, ROBOT_GROUP)
             self.walls.append(body)
-        used = set(shapes)
-        for key, pair in list(self._shapes.items()):
-            if pair not in used:
-                c.removeCollisionShape(pair[0])
-                del self._shapes[key]
         segments = world.segments()
         self._starts, self._spans = segments[:, :2], segments[:, 2:] - segments[:, :2]
         self._lengths2 = np.maximum((self._spans ** 2).sum(axis=1), 1e-300)
