@@ -10,6 +10,10 @@
   ``--structured``, N worlds of every kind of :data:`pcnav.sim.recipes.SUITE_KINDS` at
   both arena sizes), one TOML file per world and a README.md listing them with the
   command that remakes each; nothing is written on failure.
+- ``change blocked|shortcut (--world FILE | --recipe KIND) --seed S --name NAME --out DIR``:
+  a change pair for ``pcnav change``, world A and the world it becomes (a wall added
+  across the learnt route, or removed), written as NAME-before.toml and NAME.toml
+  (pcnav.cli.world_change).
 - ``check FILE [--json] [--robot point|body]``: validate a world (pcnav TOML or the
   authors' XML) and print, per start, the minimum number of actions to the goal
   and the Euclidean shortest-path length (a lower bound).
@@ -30,6 +34,7 @@ import sys
 from pathlib import Path
 
 from pcnav.cli.options import add_figure_options, described, figure_output
+from pcnav.cli.world_change import register as register_change
 from pcnav.cli.world_suite import header, write_suite
 from pcnav.config import PlaceCellConfig, RobotConfig, WorldConfig, footprint_of, world_file
 from pcnav.errors import PcnavError
@@ -90,6 +95,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     suite.add_argument("--per-kind", type=int, default=None, metavar="N",
                        help="--structured: worlds per kind and arena size (default 5)")
     suite.set_defaults(func=write_suite)  # (pcnav.cli.world_suite)
+    register_change(sub)  # world change (pcnav.cli.world_change)
 
     for name, helptext in (("check", "validate a world; print minimum actions per start"),
                            ("plot", "draw a world and its optimal paths to a PNG")):
