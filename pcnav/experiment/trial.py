@@ -184,6 +184,8 @@ class TrialRun:
         self.world = session.world(world_path)
         self.cells = session.cells(world_path)
         self.sim = session.simulator(world_path)
+        if self.sim.world is not self.world:  # another trial changed its scene
+            self.sim.load_world(self.world)
         self.budget = budget
         self.caps = session.caps(world_path)
         self.seed_seq = trial_seed(self.cfg.protocol.seed, self.world.name, budget, trial)
@@ -203,6 +205,13 @@ class TrialRun:
                            self.world.starts[k], self.caps[k], self.rng,
                            self.experience, sim_rng=self.sim_rng, scan_rng=self.scan_rng,
                            familiarity=Familiarity(len(self.cells)) if self.familiar else None)
+
+    def change_world(self, world: World, caps: list[int]) -> None:
+        """Swap the simulator's walls for ``world``'s between two episodes (the change
+        protocol, pcnav.experiment.change): the learner, place cells, path matrix and random
+        streams carry over; later episodes start from ``world``'s starts, capped at ``caps``."""
+        self.sim.load_world(world)
+        self.world, self.caps = world, caps
 
     def replay(self) -> ReplayStats:
         """One replay phase of the trial's budget (its seed drawn from the trial's stream)."""
