@@ -25,11 +25,12 @@ def config_sections() -> dict[str, type]:
     """Every config section by name, ``[world]`` ... ``[detours]``, then the studies' own."""
     from pcnav.config import Config
     from pcnav.config.loading import STUDY_SECTIONS
+    from pcnav.studies.change_config import ChangeConfig
     from pcnav.studies.compare_rl_units import RLConfig
 
     sections = {f.name: f.type if isinstance(f.type, type) else f.default_factory
                 for f in dataclasses.fields(Config)}
-    studies = {"rl": RLConfig}
+    studies = {"rl": RLConfig, "change": ChangeConfig}
     missing = set(STUDY_SECTIONS) - set(studies)
     if missing:
         raise RuntimeError(f"study sections without documentation: {sorted(missing)}")

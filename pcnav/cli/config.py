@@ -2,7 +2,8 @@
 
 The output is itself a valid config file: every key, its value (the default unless
 the file or a --set changes it) and what it means, in metres, radians and events. A
-compare-rl config is printed with its [rl] section, resolved as compare-rl reads it.
+compare-rl config is printed with its [rl] section, a change config with its [change]
+section, each resolved as its study reads it.
 """
 
 from __future__ import annotations
@@ -25,17 +26,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.config is not None and "rl" in _sections(args.config):
+    found = {} if args.config is None else sections(args.config)
+    if "rl" in found:
         from pcnav.studies.compare_rl_units import load_study
 
         cfg, rl = load_study(args.config, args.overrides)
         print(to_toml(cfg, {"rl": rl}), end="")
+    elif "change" in found:
+        from pcnav.studies.change_config import load_study as load_change
+
+        cfg, study = load_change(args.config, args.overrides)
+        print(to_toml(cfg, {"change": study.section}), end="")
     else:
         print(to_toml(load_config(args.config, args.overrides)), end="")
     return 0
 
 
-def _sections(path: str) -> dict:
+def sections(path: str) -> dict:
     """The file's top-level tables ({} if it cannot be read: load_config then says why)."""
     try:
         return tomllib.loads(config_file(path).read_text(encoding="utf-8"))

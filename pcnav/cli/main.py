@@ -42,6 +42,7 @@ COMMANDS = (
     "pcnav.cli.noise_sweep",
     "pcnav.cli.generalization",
     "pcnav.cli.compare_rl",
+    "pcnav.cli.change",
     "pcnav.cli.compare",
     "pcnav.cli.listing",
     "pcnav.cli.plot",

@@ -1,7 +1,9 @@
 """``pcnav run CONFIG.toml``: the paper's experiment end to end (a resumable sweep).
 
 A config with ``[protocol] kind = "detours"`` runs the Fig. 4 experiment instead
-(pcnav.studies.detours); its exit status is 1 when the path-matrix property fails.
+(pcnav.studies.detours); its exit status is 1 when the path-matrix property fails. A
+config with a ``[change]`` section runs its change study, as ``pcnav change`` does
+(pcnav.studies.change; ``--no-figures`` aside, the flags below apply).
 
 Flags map onto config keys (checked like values in the file): ``--trials`` ->
 protocol.trials, ``--world`` (repeatable, replaces the list) -> protocol.worlds,
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 
+from pcnav.cli.config import sections
 from pcnav.cli.options import described, parse_budget, parse_workers, results_folder
 from pcnav.config import config_file, load_config, parse_override, world_file
 
@@ -74,9 +77,14 @@ def run(args: argparse.Namespace) -> int:
     from pcnav.experiment.sweep import run_sweep  # the sweep pulls in PyBullet and numba
 
     config_path = config_file(args.config)
-    cfg = load_config(config_path, flag_overrides(args))
     workers = parse_workers(args.workers)
     out = results_folder(args.out, config_path)
+    if "change" in sections(config_path):  # a change config: its study (pcnav change)
+        from pcnav.cli.change import run_change_config
+
+        return run_change_config(config_path, flag_overrides(args), out, workers,
+                                 args.scheduler, progress=not args.no_progress)
+    cfg = load_config(config_path, flag_overrides(args))
     if cfg.protocol.kind == "detours":
         from pcnav.studies.detours import run_detours_experiment
 

@@ -21,7 +21,7 @@ Its runs are ordinary resumable sweeps, one per variant into ``OUT/<variant>/``
 (pcnav.experiment.sweep.run_variants), and its units, into ``OUT/units.sqlite``
 (pcnav.experiment.units.run_units): the shared backend and result stores bring
 resume, workers, Dask and determinism. Its files: ``NAME.csv``, ``NAME.md`` and
-``NAME.png`` (one panel per world, or its ``figure``) in OUT.
+``NAME.png`` (one panel per world, or its ``figure``) in OUT (or its ``figure_folder``).
 """
 
 from __future__ import annotations
@@ -83,7 +83,8 @@ class Study:
     variants are, for messages; ``plot`` or ``figure``: its figure, one panel per world
     or drawn whole (exactly one of the two); ``panel``: inches per panel; ``panels``: the
     rows' column that names a panel's world; ``shared_axes``: its panels share their
-    axes; ``figure_legend``: one legend below the panels instead of one in each."""
+    axes; ``figure_legend``: one legend below the panels instead of one in each;
+    ``figure_folder``: the folder of NAME.png in OUT ('': OUT itself)."""
 
     name: str
     variants: str
@@ -100,6 +101,7 @@ class Study:
     shared_axes: bool = False
     figure_legend: bool = False
     figure: Callable[[list[dict], StudyFolder], Any] | None = None
+    figure_folder: str = ""
 
     def __post_init__(self) -> None:
         if (self.plot is None) == (self.figure is None):
@@ -150,7 +152,9 @@ def write_study(study: Study, folder: StudyFolder) -> list[Path]:
     if not rows:
         raise PcnavError(f"{out_dir}: no stored results of {study.variants} "
                          f"{', '.join(folder.variants)}")
-    table_csv, table_md, png = (out_dir / f"{study.name}.{ext}" for ext in ("csv", "md", "png"))
+    table_csv, table_md = (out_dir / f"{study.name}.{ext}" for ext in ("csv", "md"))
+    png = out_dir / study.figure_folder / f"{study.name}.png"
+    png.parent.mkdir(exist_ok=True)
     write_rows(rows, study.columns, table_csv, table_md, study.markdown(rows, folder))
     fig = (study.figure(rows, folder) if study.figure is not None
            else _panel_per_world(study, rows, folder))
