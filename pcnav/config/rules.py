@@ -46,7 +46,8 @@ ROBOT_SECTIONS = ("robot", "scanner", "scan_match")
 
 
 def footprint_of(robot: RobotConfig) -> Footprint:
-    """The footprint the action mask checks: the point robot (clearance = margin) or the
+    """The footprint the action mask checks: the point robot (clearance = margin; with
+    point_sweep its contact sphere's width, three rays) or the
     body (clearance = body_radius + margin ahead, rays over +-(body_radius + side_margin)
     across).
 
@@ -56,6 +57,8 @@ def footprint_of(robot: RobotConfig) -> Footprint:
     and the robot rounds wall tips as closely as its body allows.
     """
     if robot.shape == "point":
+        if robot.point_sweep:
+            return Footprint(radius=robot.point_radius, clearance=robot.margin, rays=3)
         return Footprint(radius=0.0, clearance=robot.margin, rays=1)
     return Footprint(radius=robot.body_radius + robot.side_margin,
                      clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)

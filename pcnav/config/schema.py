@@ -152,6 +152,11 @@ class RobotConfig:
     point_radius: float = param(
         0.001, "kinematic point robot: radius of the sphere that counts wall contacts (m)",
         min=0.0)
+    point_sweep: bool = param(
+        False, "point robot: the mask checks the sphere's whole width along a move (rays "
+        "at 0 and +-point_radius), so no move ends against the end of a wall that the "
+        "centre line passes; false: the centre line alone (the paper's point, which grazes "
+        "a wall's end in about 1 episode of 300)")
     # Dynamic motion: wheel velocity control closed on odometry (docs/model.md section 8).
     time_step: float = param(
         1 / 60, "physics time step = control period (s); at 1/60 with the settings below the "
