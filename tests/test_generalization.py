@@ -59,7 +59,7 @@ def test_an_unknown_rule_is_one_line_exit_2(tmp_path, capsys, rule):
     assert main(["generalization", str(config), "--rule", rule, "--out",
                  str(tmp_path / "g")]) == 2
     err = capsys.readouterr().err
-    assert f"--rule {rule!r}: expected one of paper, actor-bound, familiarity" in err
+    assert f"--rule {rule!r}: expected one of paper, actor-bound, familiarity or config" in err
     assert err.count("\n") == 1 and not (tmp_path / "g").exists()
 
 
@@ -99,13 +99,21 @@ def test_one_rule_runs_rb_0_itself_and_counts_lost_episodes(tmp_path):
     config.write_text(config.read_text().replace("trials = 3", "trials = 2"))
     out = tmp_path / "gen"
     assert main(["generalization", str(config), "--out", str(out), "--workers", "1",
-                 "--no-progress", "--rule", "familiarity"]) == 0
+                 "--no-progress", "--rule", "familiarity", "--rule", "config"]) == 0
     with open(out / "generalization.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    assert {(r["rule"], r["budget"]) for r in rows} == {("familiarity", "0"),
-                                                       ("familiarity", "1000")}
+    assert {(r["rule"], r["budget"]) for r in rows} == {
+        ("familiarity", "0"), ("familiarity", "1000"), ("config", "1000")}
+    # the tiny config's own rule is the paper's: the same trials as RB = 1000 of paper
+    paper = tmp_path / "paper"
+    assert main(["generalization", str(config), "--out", str(paper), "--workers", "1",
+                 "--no-progress", "--rule", "paper"]) == 0
+    ours = [r for r in csv.DictReader(open(out / "config" / "episodes.csv"))]
+    theirs = [r for r in csv.DictReader(open(paper / "paper" / "episodes.csv"))
+              if r["budget"] == "1000"]
+    assert [r["actions"] for r in ours] == [r["actions"] for r in theirs]
     episodes = list(csv.DictReader(open(out / "familiarity" / "episodes.csv", newline="")))
-    for r in rows:
+    for r in (r for r in rows if r["rule"] == "familiarity"):
         mine = [e for e in episodes if e["budget"] == r["budget"] and int(e["episode"]) >= 2]
         assert int(r["lost"]) == sum(e["capped"] == "1" or float(e["extra_step_ratio"]) > 50
                                      for e in mine)

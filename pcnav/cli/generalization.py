@@ -23,8 +23,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("config", help="generalization config (TOML), e.g. "
                         "experiments/generalization.toml")
     parser.add_argument("--rule", action="append", metavar="R",
-                        help="replay rule: paper, actor-bound or familiarity (repeatable; "
-                             "default: all)")
+                        help="replay rule: paper, actor-bound, familiarity, or config (the "
+                             "config's own settings; repeatable; default: the first three)")
     add_variant_sweep_options(parser, "rule")
     parser.set_defaults(func=generalization)
 

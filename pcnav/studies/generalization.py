@@ -45,6 +45,10 @@ RULES: dict[str, dict[tuple[str, str], object]] = {
 }
 """The replay rules compared: the config keys each sets (everything else is the config's)."""
 
+CONFIG_RULE = "config"
+"""The rule ``--rule config`` names: the config's own settings, none overridden (e.g.
+navigate_dynamic.toml's actor bound with familiarity); run only when asked for."""
+
 COLUMNS = ("rule", "budget", "clutter", "walls", "wall_length", "worlds", "episodes",
            "capped", "capped_share", "lost", "contacts", "median", "q1", "q3")
 
@@ -65,14 +69,15 @@ ALL = "all"
 def rules_of(names: list[str] | None) -> list[str]:
     """The rules to run: ``names`` (checked) or every rule of :data:`RULES`."""
     for name in names or ():
-        if name not in RULES:
-            raise ConfigError(f"--rule {name!r}: expected one of {', '.join(RULES)}")
+        if name not in RULES and name != CONFIG_RULE:
+            raise ConfigError(f"--rule {name!r}: expected one of {', '.join(RULES)} or "
+                              f"{CONFIG_RULE}")
     return list(names or RULES)
 
 
 def rule_config(cfg: Config, rule: str, first: bool) -> Config:
     """The ordinary config of one rule; only the first rule run keeps RB = 0."""
-    for (section, key), value in RULES[rule].items():
+    for (section, key), value in RULES.get(rule, {}).items():
         cfg = cfg.replace(section, **{key: value})
     if not first:
         cfg = cfg.replace("protocol", budgets=[b for b in cfg.protocol.budgets if b > 0])
