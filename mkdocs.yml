@@ -65,6 +65,7 @@ nav:
       - Replay strategies and the budget: studies/budget-curve.md
       - Odometry noise: studies/odometry-noise.md
       - Replay against deep RL: studies/compare-rl.md
+      - "Worlds that change: detours and shortcuts": studies/change.md
       - The body robot: studies/body-robot.md
       - Localization under wheel slip: localization.md
   - Benchmarks: benchmarks.md
