@@ -227,8 +227,8 @@ class PlaceCells:
                                        np.full(len(walls), thickness / 2)])
         near = [np.flatnonzero(wall_distances(self.centres, w, thickness) < self.radii)
                 for w in walls]
-        cells = np.concatenate([n for n in near] + [_EMPTY_INDEX])
-        index = np.concatenate([np.full(len(n), k) for k, n in enumerate(near)] + [_EMPTY_INDEX])
+        cells = np.concatenate([*near, _EMPTY_INDEX])
+        index = np.concatenate([*(np.full(len(n), k) for k, n in enumerate(near)), _EMPTY_INDEX])
         order = np.argsort(cells, kind="stable")
         self._wall_index = index[order].astype(np.int64)
         self._wall_ptr = np.searchsorted(cells[order], np.arange(len(self) + 1)).astype(np.int64)
