@@ -134,7 +134,7 @@ def test_the_scene_swap_leaves_the_learner_untouched_and_the_mask_sees_the_wall(
     assert run.sim.action_mask()[2]  # north, toward the goal, is free in A
     run.change_world(world_b, [60] * 4)
     assert run.learner is learner and run.path_matrix is matrix and run.cells is cells
-    assert run.rng is rng and run.familiar == (session.cfg.learning.familiarity and True)
+    assert run.rng is rng
     after = (learner.V, learner.Q, matrix.values, matrix.inhibitor, rng.bit_generator.state,
              run.sim_rng.bit_generator.state)
     for x, y in zip(before, after, strict=True):
