@@ -6,6 +6,7 @@ workers; bad input is one line, exit 2, before anything is written."""
 
 import csv
 import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -265,6 +266,20 @@ def test_another_config_is_refused_by_the_stored_units(reference, capsys):
     refused(capsys, ["change", str(config), "--out", str(out), "--set", "change.after=4"],
             "units.sqlite: holds units run under another config (change.after is 3 there, "
             "4 here)")
+
+
+def test_bundled_worlds_are_named_by_their_files(tmp_path):
+    from pcnav.studies.change_config import load_study
+
+    config = tmp_path / "change.toml"
+    config.write_text('[protocol]\nworlds = ["change/blocked-before"]\n[change]\n'
+                      'worlds = ["change/blocked"]\n[robot]\nshape = "point"\n'
+                      'motion = "kinematic"\n')
+    _, study = load_study(config)
+    (pair,) = study.pairs
+    assert pair.name == "blocked" and pair.a.name == "blocked-before"
+    for path in (pair.world_path, pair.world_b_path, *study.section.worlds):
+        assert Path(path).is_absolute() and Path(path).is_file()
 
 
 SEALED = ("[[0.05, 0.15, 0.35, 0.15], [0.35, 0.15, 0.35, 0.45], [0.35, 0.45, 0.05, 0.45], "

@@ -44,7 +44,8 @@ class ChangeConfig:
     """The ``[change]`` section of a change config: worlds that change after learning."""
 
     worlds: list[str] = param([], "world B of each world A of protocol.worlds, in order: a "
-                              "world file (relative to the config file) or a bundled world, "
+                              "world file (relative to the config file; a --set value may be "
+                              "relative to the working folder) or a bundled world, "
                               "A with walls added or removed (the same arena, goal and wall "
                               "thickness); empty: each world A with add_walls added and "
                               "remove_walls removed, named '<A>-changed'")
@@ -251,8 +252,9 @@ def check_pairs(cfg: Config, section: ChangeConfig, source: str) -> list[ChangeP
     pairs: list[ChangePair] = []
     beside = Path(source).parent
     for i, path in enumerate(cfg.protocol.worlds):
-        a = load_world(_file(path, None, f"{source}: protocol.worlds[{i}]"), defaults=cfg.world,
-                       footprint=footprint, step=step)
+        found = _file(path, None, f"{source}: protocol.worlds[{i}]")
+        path = path if Path(path).is_file() else str(found.resolve())  # as validate names it
+        a = load_world(found, defaults=cfg.world, footprint=footprint, step=step)
         where = f"{source}: change.worlds[{i}]" if section.worlds else (
             f"{source}: change.add_walls, change.remove_walls")
         b_path, made = None, "" if section.worlds else f"{a.name} with them: "
@@ -283,7 +285,11 @@ def check_pairs(cfg: Config, section: ChangeConfig, source: str) -> list[ChangeP
 
 
 def _file(name: str, beside: Path | None, where: str) -> Path:
+    """The world file ``name`` names: beside the config file, else (a --set value) in the
+    working folder, else a bundled world."""
     path = world_file(name, beside)
+    if not path.is_file() and beside is not None:
+        path = world_file(name)
     if not path.is_file():
         raise ConfigError(f"{where}: {name}: no such file, nor a bundled world (pcnav list)")
     return path
