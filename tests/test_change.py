@@ -298,6 +298,8 @@ SEALED = ("[[0.05, 0.15, 0.35, 0.15], [0.35, 0.15, 0.35, 0.45], [0.35, 0.45, 0.0
     (["--set", "change.worlds=[]", "--set", "change.remove_walls=[[0, 0, 0.1, 0]]"],
      "remove_walls[0] [0.0, 0.0, 0.1, 0.0]: no wall of tiny there"),
     (["--set", "change.worlds=[]"], "change.worlds: no change"),
+    (["--set", "protocol.budgets=[0]"], "protocol.budgets: path-matrix replays at the "
+                                        "budgets above 0, and [0] has none"),
     (["--set", 'change.worlds=["worlds/tiny.toml"]'], "tiny has the walls of tiny: no change"),
     (["--set", 'change.worlds=["worlds/wide.toml"]'], "wide's arena [-0.6, 0.6, -0.5, 0.5] "
                                                       "differs from tiny's"),

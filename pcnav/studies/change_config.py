@@ -233,6 +233,10 @@ def _schedule_checks(cfg: Config, section: ChangeConfig, source: str) -> None:
     if not section.worlds and not (section.add_walls or section.remove_walls):
         raise ConfigError(f"{source}: change.worlds: no change: list the worlds after it, or "
                           "walls in change.add_walls or change.remove_walls")
+    replaying = [v.strategy for v in variants(section) if v.strategy != "none"]
+    if replaying and not any(b > 0 for b in cfg.protocol.budgets):
+        raise ConfigError(f"{source}: protocol.budgets: {replaying[0]} replays at the budgets "
+                          f"above 0, and {cfg.protocol.budgets} has none")
     for v in variants(section):
         try:
             variant_config(cfg, v)
