@@ -180,6 +180,7 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
         axes = fig.subplots(1, 2, sharex=True)
     replayed = [r for r in rows if r["budget"] > 0]
     labels = list(dict.fromkeys(r["clutter"] for r in replayed))
+    labels.sort(key=lambda label: label == ALL)  # the pooled rows last, side by side
     series = list(dict.fromkeys((r["rule"], r["budget"]) for r in replayed))
     width = 0.8 / max(len(series), 1)
     for k, (rule, budget) in enumerate(series):
@@ -197,7 +198,7 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
     label_log_ratio_axis(axes[0].yaxis)
     axes[1].set_ylim(0, max([1.0] + [100 * r["capped_share"] * 1.15 for r in replayed]))
     axes[0].axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
-    axes[0].set_ylabel("extra step ratio, episodes 2-4 (median, IQR; log)")
+    axes[0].set_ylabel("extra step ratio, episodes 2-4\n(median and IQR, log axis)")
     axes[1].set_ylabel("episodes 2-4 capped (%)")
     for ax in axes:
         ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right")
