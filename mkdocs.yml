@@ -61,6 +61,7 @@ nav:
       - The learning core: explanation/learning-core.md
   - Studies:
       - Table I, reproduced: studies/table1.md
+      - Worlds of any size and shape: studies/structured-worlds.md
       - Stuck robots and familiarity: studies/stuck.md
       - Replay strategies and the budget: studies/budget-curve.md
       - Odometry noise: studies/odometry-noise.md
