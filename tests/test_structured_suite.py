@@ -1,6 +1,7 @@
 """Structured world suites (issue 25, item 4): ``pcnav world suite --structured`` and the
 recipes' names, which say their scale."""
 
+import os
 import re
 
 import numpy as np
@@ -47,6 +48,9 @@ def test_the_suite_is_seeded_valid_and_remade_by_its_readme(tmp_path, capsys):
                  "--out", str(out)]) == 0
     files = sorted(p.name for p in out.glob("*.toml"))
     assert len(files) == 8
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o777 & ~umask  # as mkdir makes it, not private
     for name in files:  # same seed, same files: those of the shipped tuning suite
         assert (out / name).read_bytes() == (SHIPPED / name).read_bytes(), name
     point, body = (footprint_of(RobotConfig(shape=s)) for s in ("point", "body"))

@@ -13,6 +13,7 @@ with the one command that remakes it alone; nothing is written on failure.
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +71,9 @@ def write_suite(args: argparse.Namespace) -> int:
             save_world(world, tmp / f"{member.name}.toml", header=header(member.command))
             rows.append(member.row(world))
         (tmp / "README.md").write_text(readme + "\n".join(rows) + "\n", encoding="utf-8")
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)  # a folder as mkdir makes it, not mkdtemp's private 0700
         tmp.rename(out)
     except BaseException as err:
         shutil.rmtree(tmp, ignore_errors=True)
