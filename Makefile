@@ -10,7 +10,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 DOCS_STAMP := $(VENV)/.docs-installed
 
-.PHONY: run test docs bench lint clean
+.PHONY: run test test-numpy1 docs bench lint clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || test -n "$(PYTHON)" || { echo "pcnav needs Python >= 3.10 and none of"\
@@ -26,6 +26,15 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+# The suite once more on numpy 1.26, the oldest numpy pyproject.toml allows (.ci/run),
+# in a virtual environment of its own.
+NUMPY1 := .venv-numpy1
+test-numpy1: $(STAMP)
+	test -x $(NUMPY1)/bin/python || $(PY) -m venv $(NUMPY1)
+	$(NUMPY1)/bin/python -m pip install --quiet --upgrade pip
+	$(NUMPY1)/bin/python -m pip install --quiet -e '.[test]' 'numpy==1.26.*'
+	$(NUMPY1)/bin/python -m pytest
 
 $(DOCS_STAMP): $(STAMP) pyproject.toml
 	$(PY) -m pip install --quiet -e '.[docs]'
@@ -50,4 +59,4 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports
 
 clean:
-	rm -rf $(VENV) results site
+	rm -rf $(VENV) $(NUMPY1) results site

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pcnav.core.numpy_arithmetic import pairwise_sum
+from pcnav.core.arithmetic import pairwise_sum
 
 
 @numba.njit(cache=True)

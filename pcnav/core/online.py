@@ -8,22 +8,25 @@ path-matrix update. :class:`ReferenceStep` is the step as numpy code
 :class:`~pcnav.core.path_matrix.PathMatrix`); :class:`CompiledStep` does the same in two
 numba calls per action, :meth:`~CompiledStep.act` and :meth:`~CompiledStep.learn`.
 
-Bit-identical by construction: the kernels make numpy's operations in numpy's order,
-through numpy's own exp, arctan and BLAS where numpy's bits depend on the machine
-(:mod:`pcnav.core.numpy_arithmetic`), and draw the action as ``Generator.choice(8, p=pi)``
-does: one ``rng.random()`` (drawn in Python, passed in) searched in the normalised
-cumulative sum of pi. Both steps update the learner's V and Q, the path matrix's
-values and the familiarity counts in place.
+The kernels are plain loops (numba; run as Python with ``NUMBA_DISABLE_JIT=1`` they
+give the same bits). They make numpy's operations in numpy's order, with libm's exp and
+atan and the sums of :mod:`pcnav.core.arithmetic`, and draw the action as
+``Generator.choice(8, p=pi)`` does: one ``rng.random()`` (drawn in Python, passed in)
+searched in the normalised cumulative sum of pi. The two steps choose the same actions
+and agree to rounding; on an x86-64 CPU with AVX2 and no AVX-512 they are bit-identical.
+Both update the learner's V and Q, the path matrix's values and the familiarity counts
+in place.
 """
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
-from pcnav.core import numpy_arithmetic as arith
 from pcnav.core.actor_critic import N_ACTIONS, ActorCritic, Familiarity, momentum_weights
-from pcnav.core.numpy_arithmetic import ARCTAN, EXP, dot, pairwise_sum, ufunc, vector_matrix
+from pcnav.core.arithmetic import dot_at, matvec_at, pairwise_sum
 from pcnav.core.path_matrix import PathMatrix, too_long_step
 from pcnav.core.place_cells import PlaceCells, sees
 
@@ -65,16 +68,13 @@ _PREVIOUS, _CURRENT, _NEXT = range(3)
 
 
 class CompiledStep:
-    """:class:`ReferenceStep` in two numba calls per action, bit-identical to it.
+    """:class:`ReferenceStep` in two numba calls per action.
 
-    Needs :func:`pcnav.core.numpy_arithmetic.available`. The state lives in buffers
-    of ``width`` cells (the most cells active at one position).
+    The state lives in buffers of ``width`` cells (the most cells active at one position).
     """
 
     def __init__(self, cells: PlaceCells, learner: ActorCritic, path_matrix: PathMatrix,
                  familiarity: Familiarity | None = None):
-        if not arith.available():
-            raise RuntimeError("numpy's exp, arctan and BLAS cannot be reached from numba")
         cfg = learner.cfg
         self.learner, self.path_matrix = learner, path_matrix
         self.grid = (cells.centres, cells.radii, cells._order, cells._bin_ptr,
@@ -94,24 +94,21 @@ class CompiledStep:
                                path_matrix.rule == "johnson-redish", self.familiar],
                               dtype=np.int64)
         self.pi = np.zeros(N_ACTIONS)  # the masked softmax at the current state, unbiased
-        self.scratch = np.zeros(8 * width * width + 64)
+        self.scratch = np.zeros(4 * width * width)
         self.places = np.zeros(4 * width * width, dtype=np.int64)
-        self.pointers = np.zeros(5, dtype=np.int64)
         # the kernels' arguments that stay the same through the episode
-        self._act_arrays = (arith.ADDRESSES, learner.Q, self.counts, self.idx, self.p,
-                            self.count, self.momentum, self.flags, self.pi, self.scratch,
-                            self.pointers)
-        self._learn_arrays = (arith.ADDRESSES, *self.grid, learner.V, learner.Q,
-                              path_matrix.indptr, path_matrix.indices, path_matrix.inhibitor,
-                              path_matrix.values, self.idx, self.raw, self.p, self.count,
-                              self.pi, self.params, self.flags, self.scratch, self.places,
-                              self.pointers)
+        self._act_arrays = (learner.Q, self.counts, self.idx, self.p, self.count,
+                            self.momentum, self.flags, self.pi)
+        self._learn_arrays = (*self.grid, learner.V, learner.Q, path_matrix.indptr,
+                              path_matrix.indices, path_matrix.inhibitor, path_matrix.values,
+                              self.idx, self.raw, self.p, self.count, self.pi, self.params,
+                              self.flags, self.scratch, self.places)
 
     def start(self, xy) -> None:
         """The episode starts at xy (2,) m."""
         x, y = np.asarray(xy, dtype=float)
-        _activations(arith.ADDRESSES, *self.grid, x, y, self.idx[_CURRENT], self.raw[_CURRENT],
-                     self.p[_CURRENT], self.count, _CURRENT, self.scratch, self.pointers)
+        _activations(*self.grid, x, y, self.idx[_CURRENT], self.raw[_CURRENT],
+                     self.p[_CURRENT], self.count, _CURRENT)
 
     def act(self, rng: np.random.Generator, mask: np.ndarray, previous: int | None) -> int:
         """An action at the current state, free in mask (8,) bool; previous: the last action.
@@ -138,8 +135,8 @@ class CompiledStep:
 
 
 @numba.njit(cache=True)
-def _activations(addresses, centres, radii, order, bin_ptr, grid, shape, wall_ptr, wall_index,
-                 boxes, x, y, idx, raw, p, count, row, scratch, pointers):
+def _activations(centres, radii, order, bin_ptr, grid, shape, wall_ptr, wall_index, boxes, x, y,
+                 idx, raw, p, count, row):
     """PlaceCells.activations at (x, y) into idx, raw, p; count[row] = their length."""
     ox, oy, width, log_alpha = grid[0], grid[1], grid[2], grid[3]
     bx = np.int64(np.floor((x - ox) / width))
@@ -161,9 +158,8 @@ def _activations(addresses, centres, radii, order, bin_ptr, grid, shape, wall_pt
         r2 = radii[i] * radii[i]
         if d2 < r2 and sees(wall_ptr, wall_index, boxes, i, centres[i, 0], centres[i, 1], x, y):
             idx[k] = i
-            scratch[k] = log_alpha * d2 / r2
+            raw[k] = math.exp(log_alpha * d2 / r2)
             k += 1
-    ufunc(addresses, EXP, scratch, raw, k, pointers)
     total = pairwise_sum(raw, k)
     for n in range(k):
         p[n] = raw[n] / total
@@ -171,33 +167,22 @@ def _activations(addresses, centres, radii, order, bin_ptr, grid, shape, wall_pt
 
 
 @numba.njit(cache=True)
-def _masked_softmax(addresses, preferences, mask, out, scratch, pointers):
-    """out (8,) = masked_softmax(preferences, mask) (at least one action free)."""
+def _masked_softmax(preferences, mask, out):
+    """out (8,) = masked_softmax(preferences, mask) (at least one action free); out may
+    be preferences."""
     top = -np.inf
     for a in range(8):
         if mask[a] and preferences[a] > top:
             top = preferences[a]
-    f = 0
     for a in range(8):
-        if mask[a]:
-            scratch[f] = preferences[a] - top
-            f += 1
-    ufunc(addresses, EXP, scratch, scratch[8:], f, pointers)
-    f = 0
-    for a in range(8):
-        if mask[a]:
-            out[a] = scratch[8 + f]
-            f += 1
-        else:
-            out[a] = 0.0
+        out[a] = math.exp(preferences[a] - top) if mask[a] else 0.0
     total = pairwise_sum(out, 8)
     for a in range(8):
         out[a] = out[a] / total
 
 
 @numba.njit(cache=True)
-def _act(mask, u, previous, addresses, Q, counts, idx, p, count, momentum, flags, pi, scratch,
-         pointers):
+def _act(mask, u, previous, Q, counts, idx, p, count, momentum, flags, pi):
     """ReferenceStep.act: familiarity, policy, and Generator.choice with uniform u;
     -1 if no action is free."""
     free = False
@@ -209,25 +194,20 @@ def _act(mask, u, previous, addresses, Q, counts, idx, p, count, momentum, flags
     s_idx, s_p = idx[1], p[1]
     f = 0.0
     if flags[3]:
-        for n in range(k):
-            scratch[n] = counts[s_idx[n]]
-        f = dot(addresses, s_p, scratch, k)
+        f = dot_at(s_p, counts, s_idx, k)
         for n in range(k):
             counts[s_idx[n]] += s_p[n]
-    rows = scratch[16:16 + 8 * k].reshape((k, 8)) if k > 0 else scratch[16:24].reshape((1, 8))
-    for n in range(k):
-        rows[n, :] = Q[s_idx[n]]
     preferences = np.empty(8)
-    vector_matrix(addresses, s_p, rows, k, preferences)
+    matvec_at(s_p, Q, s_idx, k, preferences)
     policy = np.empty(8)
     for a in range(8):
         policy[a] = preferences[a] / (1.0 + f)
-    _masked_softmax(addresses, policy, mask, policy, scratch, pointers)
+    _masked_softmax(policy, mask, policy)
     if flags[1]:  # the policy-gradient step's pi(s): the masked softmax of the preferences
         if f == 0.0:
             pi[:] = policy
         else:
-            _masked_softmax(addresses, preferences, mask, pi, scratch, pointers)
+            _masked_softmax(preferences, mask, pi)
     if flags[0] and previous >= 0:
         biased = np.empty(8)
         for a in range(8):
@@ -263,14 +243,14 @@ def _find(indptr, indices, i, j):
 
 
 @numba.njit(cache=True)
-def _learn(xy, action, reward, terminal, addresses, centres, radii, order, bin_ptr, grid, shape,
-           wall_ptr, wall_index, boxes, V, Q, indptr, indices, inhibitor, values, idx, raw, p,
-           count, pi, params, flags, scratch, places, pointers):
+def _learn(xy, action, reward, terminal, centres, radii, order, bin_ptr, grid, shape, wall_ptr,
+           wall_index, boxes, V, Q, indptr, indices, inhibitor, values, idx, raw, p, count, pi,
+           params, flags, scratch, places):
     """ReferenceStep.learn: activations at xy, TD(0) and path-matrix updates, then the
     state shifts (previous <- current <- next). Returns -1, or (path matrix unchanged) the
     first pair i * N + j farther apart than the path matrix allows."""
-    _activations(addresses, centres, radii, order, bin_ptr, grid, shape, wall_ptr, wall_index,
-                 boxes, xy[0], xy[1], idx[2], raw[2], p[2], count, 2, scratch, pointers)
+    _activations(centres, radii, order, bin_ptr, grid, shape, wall_ptr, wall_index, boxes,
+                 xy[0], xy[1], idx[2], raw[2], p[2], count, 2)
     k0, k1 = count[1], count[2]
     i0, p0, r0, i1, p1, r1 = idx[1], p[1], raw[1], idx[2], p[2], raw[2]
     # the path matrix first (nothing changes if it refuses the step)
@@ -303,18 +283,13 @@ def _learn(xy, action, reward, terminal, addresses, centres, radii, order, bin_p
                     places[pairs] = at
                     scratch[pairs] = presynaptic * (after[b] - before[b])
                     pairs += 1
-        ufunc(addresses, ARCTAN, scratch, scratch[pairs:], pairs, pointers)
         for n in range(pairs):
             if inhibitor[places[n]]:
-                values[places[n]] += scratch[pairs + n]
+                values[places[n]] += math.atan(scratch[n])
     # TD(0): delta from V before the update
     gamma, alpha_v, alpha_q = params[0], params[1], params[2]
-    for n in range(k1):
-        scratch[n] = V[i1[n]]
-    v_next = 0.0 if terminal else dot(addresses, p1, scratch, k1)
-    for n in range(k0):
-        scratch[n] = V[i0[n]]
-    delta = reward + gamma * v_next - dot(addresses, p0, scratch, k0)
+    v_next = 0.0 if terminal else dot_at(p1, V, i1, k1)
+    delta = reward + gamma * v_next - dot_at(p0, V, i0, k0)
     g = alpha_q * delta
     if flags[1]:
         step = np.empty(8)

@@ -18,7 +18,6 @@ from dataclasses import asdict
 import numpy as np
 
 from pcnav.config import Config, episode_cap, footprint_of, world_budget
-from pcnav.core import numpy_arithmetic
 from pcnav.core.actor_critic import ActorCritic, Familiarity
 from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.online import CompiledStep, ReferenceStep
@@ -235,16 +234,15 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
     familiarity: the episode's fresh :class:`Familiarity`, when the policy uses it.
     sim_rng, scan_rng: the simulator's noise generators of the wheels and of the range
     scanner (see ``Simulator.reset``; None: keep its own).
-    compiled: the learner's step in numba (:class:`CompiledStep`, when numpy's arithmetic
-    is reachable from it) rather than numpy (:class:`ReferenceStep`); the same episode.
+    compiled: the learner's step in numba (:class:`CompiledStep`) rather than numpy
+    (:class:`ReferenceStep`); the same actions.
 
     The learner sees the pose the robot reports (odometry in dynamic mode, corrected by
     its localizer if any); the goal is reached when the TRUE position is within the
     goal radius.
     """
-    use_compiled = compiled and numpy_arithmetic.available()
-    learner_step = (CompiledStep if use_compiled else ReferenceStep)(cells, learner, path_matrix,
-                                                                     familiarity)
+    learner_step = (CompiledStep if compiled else ReferenceStep)(cells, learner, path_matrix,
+                                                                 familiarity)
     sim.reset(start_xy, heading=0.0, rng=sim_rng, scan_rng=scan_rng)
     pose = sim.pose()
     true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
