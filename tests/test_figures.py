@@ -106,3 +106,18 @@ def test_capped_episodes_are_marked_on_fig6():
     uncapped = [dict(r, capped=False) for r in rows]
     _, ax = plot_extra_step_ratios(uncapped, "M204")
     assert "capped (a lower bound)" not in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_a_legend_below_one_narrow_panel_wraps_instead_of_clipping():
+    from matplotlib.lines import Line2D
+
+    from pcnav.report.plots import legend_below, new_axes
+
+    fig, _ = new_axes(size=(3.0, 3.0))
+    labels = [f"replay strategy number {k} at 16e6 events" for k in range(6)]
+    legend = legend_below(fig, [Line2D([], []) for _ in labels], labels)
+    narrow = legend.get_window_extent()
+    assert 0 <= narrow.x0 and narrow.x1 <= fig.bbox.width
+    wide, _ = new_axes(size=(16.0, 3.0))
+    rows = legend_below(wide, [Line2D([], []) for _ in labels], labels).get_window_extent()
+    assert rows.height < narrow.height / 2  # 6 labels in 2 rows of 4 columns, not 6 rows

@@ -92,6 +92,18 @@ def plot_world(world, *, fig: Figure | None = None, ax: Any = None,
     return fig, ax
 
 
+def legend_below(fig: Figure, handles: list, labels: list[str], most: int = 4) -> Any:
+    """One legend under the panels, in as many columns (at most ``most``) as the
+    figure's width holds, so that a one-panel figure wraps its legend, not clips it."""
+    for ncols in range(max(1, min(most, len(labels))), 0, -1):
+        legend = fig.legend(handles, labels, loc="outside lower center", ncols=ncols,
+                            fontsize=8, frameon=False)
+        fig.canvas.draw()
+        if ncols == 1 or legend.get_window_extent().width <= fig.bbox.width:
+            return legend
+        legend.remove()
+
+
 def save_figure(fig: Figure, path: str | Path, dpi: int = 150, fmt: str | None = None) -> None:
     """Write ``fig`` to ``path`` atomically, in format ``fmt`` (default: from the suffix)."""
     with atomic_path(path) as tmp:

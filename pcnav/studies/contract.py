@@ -167,6 +167,8 @@ def _panel_per_world(study: Study, rows: list[dict], folder: StudyFolder) -> Any
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    from pcnav.report.plots import legend_below
+
     worlds = list(dict.fromkeys(r[study.panels] for r in rows))
     fig = Figure(figsize=(study.panel[0] * len(worlds), study.panel[1]), layout="constrained")
     FigureCanvasAgg(fig)
@@ -178,6 +180,5 @@ def _panel_per_world(study: Study, rows: list[dict], folder: StudyFolder) -> Any
         handles: dict = {}
         for ax in axes:
             handles.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
-        fig.legend(handles.values(), handles.keys(), loc="outside lower center",
-                   ncols=min(4, 2 * len(worlds)), fontsize=8, frameon=False)
+        legend_below(fig, list(handles.values()), list(handles.keys()))
     return fig
