@@ -14,6 +14,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -141,6 +142,17 @@ def test_the_same_seed_gives_the_same_numbers(tiny):
     assert set(runs[0]["curve"][0]["ratios"]) == {"2", "3", "4"}
     fixed = ppo_unit(cfg, rl, path, Unit("tiny", "fixed-start", 3, 0), optimal)
     assert [set(p["ratios"]) for p in fixed["curve"]][0] == {"3"}  # scored where it trains
+
+
+def test_training_writes_nothing_outside_the_results(tiny, tmp_path, monkeypatch):
+    """SB3's default logger makes an empty $TMPDIR/SB3-<time> folder at every learn()."""
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    cfg, rl = load_study(tiny)
+    path = world_path(tiny)
+    ppo_unit(cfg, rl, path, Unit("tiny", "random-start", 0, 0), Session(cfg).optimal_actions(path))
+    assert list(temp.iterdir()) == []
 
 
 def compare(config, out, *flags):

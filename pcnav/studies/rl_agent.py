@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from gymnasium.wrappers import FlattenObservation
 from sb3_contrib import MaskablePPO
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from pcnav.config import Config
@@ -135,6 +136,9 @@ def new_ppo(world_path: str, cfg: Config, n_envs: int, n_steps: int, seeds: np.r
         warnings.simplefilter("ignore", UserWarning)
         model = TimedPPO("MlpPolicy", venv, n_steps=n_steps, seed=ppo_seed, device="cpu",
                          verbose=0)
+    # A logger with no output: SB3's default makes an empty $TMPDIR/SB3-<time> folder
+    # at every learn().
+    model.set_logger(Logger(folder=None, output_formats=[]))
     venv.seed(env_seed)
     return model
 
