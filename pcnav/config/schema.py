@@ -296,6 +296,11 @@ class ProtocolConfig:
         "6.0 m arena of 2,145 cells replays 61,285,714 events for 16e6); trials are planned, "
         "seeded, stored and reported with the world's budget. 'pcnav run --budget' sets "
         "'fixed'")
+    explore_patience: int = param(
+        0, "0: a trial begins with episode 1 (the paper's); K > 0: before episode 1 the robot "
+        "walks from start 1 with no goal, learning only its path matrix (and experience "
+        "buffer): the exploration walk, which ends once K actions pass in which no place "
+        "cell fires for the first time, or after 100 actions per place cell", min=0)
     seed: int = param(0, "experiment seed; each trial's seed derives from it", min=0)
 
 

@@ -52,6 +52,17 @@ def scan_rng(seed_seq: np.random.SeedSequence) -> np.random.Generator:
         seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, 1)))
 
 
+EXPLORATION = ("actions", "cells_seen", "contacts")
+"""What a trial's snapshot keeps of its exploration walk (``exploration``, in this order)."""
+
+
+def explore_rng(seed_seq: np.random.SeedSequence) -> np.random.Generator:
+    """The generator of a trial's exploration walk (protocol.explore_patience): the trial
+    sequence's third child, so the learner's stream is the same with or without a walk."""
+    return np.random.default_rng(np.random.SeedSequence(
+        seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, 2)))
+
+
 def extra_step_ratio(actions: int, optimal_actions: int) -> float:
     """A / M - 1: 0 for an optimal episode."""
     return actions / optimal_actions - 1.0
@@ -140,7 +151,9 @@ class Session:
         optimal = self.optimal_actions(world_path)
         episodes, replays, snapshot = [], [], {}
         value_per_episode, greedy_per_episode = [], []
-        online_seconds = replay_seconds = 0.0
+        t0 = time.perf_counter()
+        run.explore()
+        online_seconds, replay_seconds = time.perf_counter() - t0, 0.0
         for k in range(len(world.starts)):
             value_per_episode.append(learner.V.copy())
             greedy_per_episode.append(learner.greedy_actions())
@@ -161,6 +174,8 @@ class Session:
                 strongest, strength = run.path_matrix.strongest_connections()
                 snapshot = {"value": learner.V.copy(), "greedy": learner.greedy_actions(),
                             "strongest": strongest, "strength": strength}
+        if run.exploration is not None:
+            snapshot["exploration"] = np.array([run.exploration[key] for key in EXPLORATION])
         snapshot["value_per_episode"] = np.stack(value_per_episode)
         snapshot["greedy_per_episode"] = np.stack(greedy_per_episode)
         return TrialResult(world=world.name, budget=budget, trial=trial,
@@ -174,7 +189,9 @@ class TrialRun:
     replay) transition buffer, and the trial's random streams (:func:`trial_seed`).
 
     Call :meth:`episode` for episodes 0, 1, ... in order with :meth:`replay` between
-    them; every rerun of the same calls gives the same trial, draw for draw.
+    them; every rerun of the same calls gives the same trial, draw for draw. With
+    ``protocol.explore_patience`` > 0, episode 0 is preceded by the exploration walk
+    (:meth:`explore`, once).
     """
 
     def __init__(self, session: Session, world_path: str, budget: int, trial: int):
@@ -196,10 +213,29 @@ class TrialRun:
         self.experience = new_experience_buffer(self.cfg.replay)
         self.familiar = False  # the policy uses Familiarity once replay has taught the actor
         self.free = session.free_actions(world_path) if self.cfg.replay.free_actions else None
+        self.explored, self.exploration = False, None
+
+    def explore(self) -> None:
+        """The exploration walk before episode 1 (once; nothing with explore_patience 0):
+        from start 1, the goal ignored, with its own random stream; V and Q stay 0 (no
+        reward yet), the path matrix and experience buffer learn. ``exploration`` then
+        holds its actions, the place cells that fired and its wall contacts."""
+        patience = self.cfg.protocol.explore_patience
+        if self.explored or patience == 0:
+            self.explored = True
+            return
+        cap = 100 * len(self.cells)
+        record = run_episode(self.sim, self.cells, self.learner, self.path_matrix, self.world,
+                             self.world.starts[0], cap, explore_rng(self.seed_seq),
+                             self.experience, sim_rng=self.sim_rng, scan_rng=self.scan_rng,
+                             patience=patience)
+        self.explored = True
+        self.exploration = {key: int(record[key]) for key in EXPLORATION}
 
     def episode(self, k: int) -> dict:
         """Online episode k (0-based) from start k + 1, capped at the start's cap
         (:meth:`Session.caps`); returns :func:`run_episode`'s fields."""
+        self.explore()
         return run_episode(self.sim, self.cells, self.learner, self.path_matrix, self.world,
                            self.world.starts[k], self.caps[k], self.rng,
                            self.experience, sim_rng=self.sim_rng, scan_rng=self.scan_rng,
@@ -227,7 +263,8 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
                 rng: np.random.Generator, experience: ExperienceBuffer | None = None, *,
                 sim_rng: np.random.Generator | None = None,
                 scan_rng: np.random.Generator | None = None,
-                familiarity: Familiarity | None = None, compiled: bool = True) -> dict:
+                familiarity: Familiarity | None = None, compiled: bool = True,
+                patience: int = 0) -> dict:
     """One online episode; learns in place. Returns the episode's fields for EpisodeRecord.
 
     Every transition is also appended to ``experience`` when given (experience replay).
@@ -236,6 +273,9 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
     scanner (see ``Simulator.reset``; None: keep its own).
     compiled: the learner's step in numba (:class:`CompiledStep`) rather than numpy
     (:class:`ReferenceStep`); the same actions.
+    patience > 0: the exploration walk (:meth:`TrialRun.explore`): the goal is ignored,
+    and the walk ends once ``patience`` actions pass in which no place cell fires for the
+    first time; its fields add ``cells_seen``.
 
     The learner sees the pose the robot reports (odometry in dynamic mode, corrected by
     its localizer if any); the goal is reached when the TRUE position is within the
@@ -248,21 +288,26 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
     true_xy, odometry_xy = [sim.true_pose()[:2]], [pose[:2]]
     learner_step.start(pose[:2])
     previous, contacts, reached = None, 0, False
-    actions = 0
-    while actions < max_actions and not reached:
+    actions = quiet = 0
+    seen = np.zeros(len(cells), dtype=bool)
+    while actions < max_actions and not reached and (patience == 0 or quiet < patience):
         action = learner_step.act(rng, sim.action_mask(), previous)
         contacts += sim.step(action)
         actions += 1
         pose = sim.pose()
         true_pose = sim.true_pose()
-        reached = world.at_goal(true_pose[:2])
+        reached = patience == 0 and world.at_goal(true_pose[:2])
         learner_step.learn(action, pose[:2], reached)
+        idx, p, next_idx, next_p = learner_step.transition
         if experience is not None:
-            idx, p, next_idx, next_p = learner_step.transition
             experience.append(idx, p, action, float(reached), next_idx, next_p, reached)
+        if patience > 0:
+            quiet = 0 if not seen[next_idx].all() else quiet + 1
+            seen[next_idx] = True
         previous = action
         true_xy.append(true_pose[:2])
         odometry_xy.append(pose[:2])
-    return {"actions": actions, "reached_goal": reached, "capped": not reached,
-            "contacts": contacts, "true_xy": np.array(true_xy),
-            "odometry_xy": np.array(odometry_xy)}
+    record = {"actions": actions, "reached_goal": reached, "capped": not reached,
+              "contacts": contacts, "true_xy": np.array(true_xy),
+              "odometry_xy": np.array(odometry_xy)}
+    return record | {"cells_seen": int(seen.sum())} if patience > 0 else record

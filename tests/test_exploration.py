@@ -1,0 +1,61 @@
+"""The exploration walk before episode 1 (protocol.explore_patience): reward-free, it
+teaches only the path matrix, ends by its own rule and is stored with its trial."""
+
+import numpy as np
+from sweep_helpers import stored_tiny_run, write_tiny_experiment
+
+from pcnav.config import load_config
+from pcnav.experiment.store import ResultStore
+from pcnav.experiment.trial import EXPLORATION, Session, TrialRun, explore_rng, run_episode
+
+
+def tiny_run(tmp_path, patience: int) -> TrialRun:
+    config = write_tiny_experiment(tmp_path)
+    cfg = load_config(config, [f"protocol.explore_patience={patience}"])
+    session = Session(cfg)
+    return TrialRun(session, cfg.protocol.worlds[0], 1000, 0)
+
+
+def test_the_walk_teaches_the_path_matrix_and_nothing_else(tmp_path):
+    walked, still = tiny_run(tmp_path, 40), tiny_run(tmp_path, 0)
+    walked.explore()
+    still.explore()
+    assert still.exploration is None and not still.path_matrix.values.any()
+    assert not walked.learner.V.any() and not walked.learner.Q.any()  # no reward yet
+    assert (walked.path_matrix.values != 0).sum() > 50
+    assert walked.exploration["actions"] > 40 and walked.exploration["contacts"] == 0
+    assert 0 < walked.exploration["cells_seen"] <= len(walked.cells)
+    walked.explore()  # once per trial
+    assert walked.exploration == {**walked.exploration}
+
+
+def test_the_walk_ends_once_patience_actions_fire_no_new_cell(tmp_path):
+    run = tiny_run(tmp_path, 25)
+    record = run_episode(run.sim, run.cells, run.learner, run.path_matrix, run.world,
+                         run.world.starts[0], 10_000, explore_rng(run.seed_seq), patience=25)
+    firsts = []  # the actions at which some cell fired for the first time
+    seen = np.zeros(len(run.cells), dtype=bool)
+    for k, xy in enumerate(record["true_xy"]):  # kinematic point robot: pose = true pose
+        idx = run.cells.activations(xy)[0]
+        if k > 0 and not seen[idx].all():
+            firsts.append(k)
+        seen[idx] = True
+    assert record["actions"] == firsts[-1] + 25  # 25 quiet actions after the last new cell
+    assert np.diff([0, *firsts]).max() < 25  # and never 25 before that
+    assert record["cells_seen"] == seen.sum() and not record["reached_goal"]
+
+
+def test_a_stored_trial_keeps_its_walk_and_reruns_draw_for_draw(tmp_path):
+    first, again = tiny_run(tmp_path, 30), tiny_run(tmp_path / "again", 30)
+    records = [[], []]
+    for run, actions in zip((first, again), records, strict=True):
+        for k in range(4):
+            actions.append(run.episode(k)["actions"])
+            if k < 3:
+                run.replay()
+    assert records[0] == records[1] and first.exploration == again.exploration
+    out = stored_tiny_run(tmp_path / "run", "--set", "protocol.explore_patience=30")
+    with ResultStore.read(out / "results.sqlite") as store:
+        stored = store.load_trial("tiny", 1000, 0)
+    assert stored.snapshot["exploration"].tolist() == [first.exploration[k] for k in EXPLORATION]
+    assert [e.actions for e in stored.episodes] == records[0]
