@@ -290,6 +290,8 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
     previous, contacts, reached = None, 0, False
     actions = quiet = 0
     seen = np.zeros(len(cells), dtype=bool)
+    if patience > 0:
+        seen[cells.activations(pose[:2])[0]] = True  # the start's cells have fired
     while actions < max_actions and not reached and (patience == 0 or quiet < patience):
         action = learner_step.act(rng, sim.action_mask(), previous)
         contacts += sim.step(action)
