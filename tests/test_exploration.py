@@ -25,8 +25,10 @@ def test_the_walk_teaches_the_path_matrix_and_nothing_else(tmp_path):
     assert (walked.path_matrix.values != 0).sum() > 50
     assert walked.exploration["actions"] > 40 and walked.exploration["contacts"] == 0
     assert 0 < walked.exploration["cells_seen"] <= len(walked.cells)
-    walked.explore()  # once per trial
-    assert walked.exploration == {**walked.exploration}
+    first, values = dict(walked.exploration), walked.path_matrix.values.copy()
+    walked.explore()  # once per trial: a second call walks no further
+    assert walked.exploration == first
+    assert np.array_equal(walked.path_matrix.values, values)
 
 
 def test_the_walk_ends_once_patience_actions_fire_no_new_cell(tmp_path):

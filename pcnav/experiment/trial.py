@@ -289,27 +289,29 @@ def run_episode(sim: Simulator, cells: PlaceCells, learner: ActorCritic, path_ma
     learner_step.start(pose[:2])
     previous, contacts, reached = None, 0, False
     actions = quiet = 0
-    seen = np.zeros(len(cells), dtype=bool)
-    if patience > 0:
+    explore = patience > 0
+    if explore:
+        seen = np.zeros(len(cells), dtype=bool)
         seen[cells.activations(pose[:2])[0]] = True  # the start's cells have fired
-    while actions < max_actions and not reached and (patience == 0 or quiet < patience):
+    while actions < max_actions and not reached and not (explore and quiet >= patience):
         action = learner_step.act(rng, sim.action_mask(), previous)
         contacts += sim.step(action)
         actions += 1
         pose = sim.pose()
         true_pose = sim.true_pose()
-        reached = patience == 0 and world.at_goal(true_pose[:2])
+        reached = not explore and world.at_goal(true_pose[:2])
         learner_step.learn(action, pose[:2], reached)
-        idx, p, next_idx, next_p = learner_step.transition
         if experience is not None:
+            idx, p, next_idx, next_p = learner_step.transition
             experience.append(idx, p, action, float(reached), next_idx, next_p, reached)
-        if patience > 0:
-            quiet = 0 if not seen[next_idx].all() else quiet + 1
-            seen[next_idx] = True
+        if explore:
+            fired = learner_step.transition[2]
+            quiet = 0 if not seen[fired].all() else quiet + 1
+            seen[fired] = True
         previous = action
         true_xy.append(true_pose[:2])
         odometry_xy.append(pose[:2])
     record = {"actions": actions, "reached_goal": reached, "capped": not reached,
               "contacts": contacts, "true_xy": np.array(true_xy),
               "odometry_xy": np.array(odometry_xy)}
-    return record | {"cells_seen": int(seen.sum())} if patience > 0 else record
+    return record | {"cells_seen": int(seen.sum())} if explore else record
