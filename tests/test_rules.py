@@ -5,6 +5,7 @@ a folder left by a run that stored no trial does not block the corrected rerun."
 import pytest
 from sweep_helpers import TINY_CONFIG, write_tiny_experiment
 
+import pcnav.studies.change_config  # noqa: F401  (registers its [change] section)
 import pcnav.studies.compare_rl_units  # noqa: F401  (registers its [rl] section)
 from pcnav.cli.main import main
 from pcnav.config import STUDY_SECTIONS, bundled, load_config
