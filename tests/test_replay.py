@@ -30,6 +30,7 @@ from pcnav.core.replay import replay, replay_reference, replay_tables
 from pcnav.core.replay_kernel import keep_thresholds, packed_tables
 
 RING = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]
+CHAIN = [[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.3, 0.0]]
 
 
 def run(cells, matrix, goal, budget, seed=0, learning=None, **replay_cfg):
@@ -67,7 +68,7 @@ def test_one_event_sequences_hand_computed():
 
 
 def test_sequences_end_at_the_goal():
-    cells, matrix = isolated([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.3, 0.0]], [0, 1, 2, 3])
+    cells, matrix = isolated(CHAIN, [0, 1, 2, 3])
     ac, stats = run(cells, matrix, cells.centres[3], 301)
     assert stats.events == 301
     assert stats.ends["goal"] >= stats.sequences - 1
@@ -289,9 +290,9 @@ def test_kernel_with_32_bit_weight_codes_equals_reference(random_walk, monkeypat
     cells, matrix, goal = random_walk
     narrow, calls = replay_kernel.packed_tables, []
 
-    def uint32_codes(tables, free):
+    def uint32_codes(tables, free, reverse):
         calls.append(1)
-        packed = narrow(tables, free)
+        packed = narrow(tables, free, reverse)
         return packed._replace(act_code=packed.act_code.astype(np.uint32))
 
     monkeypatch.setattr(replay_kernel, "packed_tables", uint32_codes)
@@ -365,3 +366,116 @@ def test_an_action_blocked_at_the_replayed_centre_teaches_the_critic_only(rule):
     assert taught["all"].Q[:, 0].min() > 0  # delta > 0: the step east is reinforced ...
     assert not taught["blocked"].Q.any()  # ... unless it is blocked there
     np.testing.assert_array_equal(taught["blocked"].V, taught["all"].V)
+
+
+# ------------------------------------------------------------------ reverse replay
+def test_reverse_replay_carries_the_goal_value_down_a_chain_in_one_sequence():
+    cells, matrix = isolated(CHAIN, [0, 1, 2, 3])
+    ac = ActorCritic(4, LearningConfig())
+    # Seed 1's first start is cell 3, the goal's: events 2 -> 3 (terminal), 1 -> 2, 0 -> 1,
+    # each learning from the value the event before it has just set; the budget ends it.
+    stats = replay(matrix, cells, ac, cells.centres[3], 3, ReplayConfig(), seed=1, reverse=True)
+    assert stats.sequences == 1
+    assert stats.ends == {"goal": 0, "loop": 0, "dead_end": 0, "length": 0, "budget": 1}
+    np.testing.assert_allclose(ac.V, [0.4 * 0.95 * 0.152, 0.4 * 0.95 * 0.4, 0.4, 0.0])
+    assert (ac.Q[:3, 0] == ac.V[:3]).all() and not ac.Q[:, 1:].any()  # all east
+    forward, _ = run(cells, matrix, cells.centres[3], 3, seed=1)
+    assert forward.V[0] == 0  # three forward events do not carry it to cell 0
+
+
+def test_reverse_tables_hold_each_cells_predecessors_and_no_step_out_of_the_goal():
+    cells = PlaceCells([[0, 0], [0.1, 0], [0, 0.1], [-0.1, 0]], np.full(4, 0.04), 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
+    for i, c in ((1, 0.5), (2, 0.3), (3, 0.1)):
+        set_strength(matrix, i, 0, c)  # cells east, north and west of 0 lead into it
+    set_strength(matrix, 0, 1, 0.2)
+    tables = replay_tables(matrix, cells, cells.centres[1], 1e-4, reverse=True)
+    lo, hi = tables.row_ptr[0], tables.row_ptr[1]
+    assert tables.targets[lo:hi].tolist() == [2, 3]  # 1 holds the goal: no step out of it
+    assert tables.actions[lo:hi].tolist() == [6, 0]  # 2 -> 0 heads south, 3 -> 0 east
+    assert not tables.terminal[lo:hi].any()
+    lo, hi = tables.row_ptr[1], tables.row_ptr[2]
+    assert tables.targets[lo:hi].tolist() == [0] and tables.terminal[lo:hi].all()
+    assert tables.startable.tolist() == [0, 1]  # the goal's cell 1 included
+
+
+def test_reverse_draws_predecessors_with_softmax_probabilities():
+    # Cells east, north, west of 0 lead into it at c = 0, ln 2, ln 3: 1/6, 2/6, 3/6. V_0 = 1,
+    # gamma = 1, alpha_V = 0: each event into 0 has delta = 1 and adds alpha_Q to the
+    # predecessor's action toward 0 (west, south, east).
+    cells = PlaceCells([[0, 0], [0.1, 0], [0, 0.1], [-0.1, 0]], np.full(4, 0.04), 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
+    for i, c in ((1, 1e-3), (2, 1e-3 + math.log(2)), (3, 1e-3 + math.log(3))):
+        set_strength(matrix, i, 0, c)
+    ac = ActorCritic(4, LearningConfig(gamma=1.0, alpha_v=0.0, alpha_q=1e-6))
+    ac.V[0] = 1.0
+    stats = replay(matrix, cells, ac, FAR, 60_000, ReplayConfig(), seed=11, reverse=True)
+    assert stats.events == stats.sequences == 60_000  # only 0 has predecessors
+    counts = [ac.Q[1, 4], ac.Q[2, 6], ac.Q[3, 0]]
+    np.testing.assert_allclose(np.array(counts) / 1e-6, [10_000, 20_000, 30_000], rtol=0.03)
+
+
+@pytest.mark.parametrize("rule", ["td", "policy-gradient"])
+@pytest.mark.parametrize("masked", [False, True])
+@pytest.mark.parametrize("transition", ["centres", "one-step"])
+def test_reverse_kernel_equals_reference_exactly(random_walk, rule, masked, transition):
+    cells, matrix, goal = random_walk
+    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
+    results = []
+    for fn in (replay, replay_reference):
+        ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
+        ac.V[:] = np.linspace(0, 0.5, len(cells))
+        cfg = ReplayConfig(transition=transition, actor_bound=0.05)
+        stats = fn(matrix, cells, ac, goal, 20_000, cfg, 9, step=0.08, free=free, reverse=True)
+        results.append((ac, stats))
+    (ka, ks), (ra, rs) = results
+    assert ks.events == rs.events == 20_000 and ks.ends["goal"] == 0
+    assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends) and ks.ends["loop"] > 0
+    assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
+
+
+# --------------------------------------------------- draws that follow the actor
+def test_following_the_policy_draws_by_strength_plus_preference():
+    # Cell 0 with targets east, north, west at c = 1e-3 and the actor's preferences at
+    # its centre ln 1, ln 2, ln 3 for those actions: probabilities 1/6, 2/6, 3/6 (the
+    # paper's draw would give 1/3 each). V_target = 1, gamma = 1, alpha_V = 0: each event
+    # has delta = 1, so the rise of Q_0a over alpha_Q counts the draws of action a.
+    cells = PlaceCells([[0, 0], [0.1, 0], [0, 0.1], [-0.1, 0]], np.full(4, 0.04), 0.001)
+    matrix = PathMatrix(cells, np.zeros((0, 4)), max_step=0.1)
+    for j in (1, 2, 3):
+        set_strength(matrix, 0, j, 1e-3)
+    ac = ActorCritic(4, LearningConfig(gamma=1.0, alpha_v=0.0, alpha_q=1e-7))
+    ac.V[1:] = 1.0
+    before = np.log([1.0, 2.0, 3.0])
+    ac.Q[0, [0, 2, 4]] = before
+    replay(matrix, cells, ac, FAR, 60_000, ReplayConfig(follow_policy=True), seed=11)
+    counts = (ac.Q[0, [0, 2, 4]] - before) / 1e-7
+    np.testing.assert_allclose(counts, [10_000, 20_000, 30_000], rtol=0.03)
+
+
+@pytest.mark.parametrize("rule", ["td", "policy-gradient"])
+@pytest.mark.parametrize("masked", [False, True])
+@pytest.mark.parametrize("transition", ["centres", "one-step"])
+def test_following_the_policy_kernel_equals_reference_exactly(random_walk, rule, masked,
+                                                               transition):
+    cells, matrix, goal = random_walk
+    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
+    results = []
+    for fn in (replay, replay_reference):
+        ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
+        ac.V[:] = np.linspace(0, 0.5, len(cells))
+        cfg = ReplayConfig(transition=transition, follow_policy=True)
+        stats = fn(matrix, cells, ac, goal, 20_000, cfg, 9, step=0.08, free=free)
+        results.append((ac, stats))
+    (ka, ks), (ra, rs) = results
+    assert ks.events == rs.events == 20_000 and ks.ends["goal"] > 0
+    assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends)
+    assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
+    assert np.abs(ka.Q).max() > 1.0  # preferences large enough to steer the draws
+
+
+def test_following_the_policy_is_forward_replay_only(random_walk):
+    cells, matrix, goal = random_walk
+    ac = ActorCritic(len(cells), LearningConfig())
+    with pytest.raises(ValueError, match="forward"):
+        replay(matrix, cells, ac, goal, 10, ReplayConfig(follow_policy=True), 0, reverse=True)

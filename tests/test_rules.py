@@ -74,6 +74,9 @@ DYNAMIC = ["--motion", "dynamic", "--set", "robot.shape=body"]
                    "--set", "replay.strategy=experience"],
      "replay.bound_rule, replay.strategy: the 'shift' rule is applied by the path-matrix "
      "replay kernel only, not by 'experience' replay"),
+    (TINY_CONFIG, ["--set", "replay.follow_policy=true", "--set", "replay.strategy=reverse"],
+     "replay.follow_policy, replay.strategy: draws that follow the actor are made by forward "
+     "path-matrix replay ('path-matrix', 'johnson-redish'), not by 'reverse' replay"),
 ])
 def test_a_broken_rule_is_one_line_exit_2_and_no_results_folder(
         tmp_path, capsys, config_text, flags, expected):

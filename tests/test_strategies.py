@@ -57,7 +57,7 @@ def strategy_replay(strategy, cells, matrix, ac, goal, budget, seed=0, experienc
 
 def test_strategies_are_the_configs_each_declared_once_and_run():
     assert tuple(STRATEGIES) == ("path-matrix", "none", "max-connection", "johnson-redish",
-                                 "experience", "prioritized")
+                                 "experience", "prioritized", "reverse")
     assert typing.get_args(ReplayStrategy) == tuple(STRATEGIES)
     assert list(RUNS) == list(STRATEGIES)  # a run for every declared strategy, no other
     assert Config().replay.strategy == "path-matrix"
@@ -66,7 +66,8 @@ def test_strategies_are_the_configs_each_declared_once_and_run():
     assert needs == {"path-matrix": (False, "paper", True), "none": (False, "paper", True),
                      "max-connection": (False, "paper", True),
                      "johnson-redish": (False, "johnson-redish", True),
-                     "experience": (True, "paper", False), "prioritized": (False, "paper", False)}
+                     "experience": (True, "paper", False), "prioritized": (False, "paper", False),
+                     "reverse": (False, "paper", True)}
 
 
 def test_none_replays_nothing():

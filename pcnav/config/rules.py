@@ -139,6 +139,10 @@ def broken_rules(cfg: Config) -> Iterator[tuple[tuple[str, ...], str]]:
     if replay.bound_rule not in STRATEGIES[replay.strategy].bound_rules:
         yield (("replay.bound_rule", "replay.strategy"), f"the '{replay.bound_rule}' rule is "
                f"applied by the path-matrix replay kernel only, not by '{replay.strategy}' replay")
+    if replay.follow_policy and not STRATEGIES[replay.strategy].follows_policy:
+        yield (("replay.follow_policy", "replay.strategy"), "draws that follow the actor are "
+               "made by forward path-matrix replay ('path-matrix', 'johnson-redish'), not by "
+               f"'{replay.strategy}' replay")
     noisy = [k for k in ("wheel_slip", "encoder_noise", "noise_levels") if getattr(robot, k)]
     if noisy and not dynamic:
         yield ((*(f"robot.{k}" for k in noisy), "robot.motion"), "odometry noise needs "

@@ -122,6 +122,11 @@ class ReplayConfig:
         "a weight above b lowers its cell's whole row by the excess (the actions' order kept)")
     free_actions: bool = param(False, "path-matrix replay: an event whose action is blocked at "
                                "its cell's centre (the robot's own mask) teaches the critic only")
+    follow_policy: bool = param(
+        False, "path-matrix replay: draw j with probability exp(c_ij + Q_a(p_i)) over i's "
+        "connections, the actor's preference at p_i for the pair's action added to its "
+        "strength, so that replay evaluates and improves the policy learnt so far; false: "
+        "exp(c_ij) (the paper)")
     buffer_size: int = param(100_000, "'experience': transitions kept, oldest dropped", min=1)
     priority_threshold: float = param(
         1e-6, "'prioritized': pairs with |delta| <= this leave the queue", min=0.0)

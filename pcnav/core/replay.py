@@ -12,6 +12,15 @@ after cfg.max_sequence_events events, or ('budget') when the budget is spent.
 Each sequence ends in exactly one way; after an event they are checked in the
 order goal, budget, length.
 
+Reverse replay (strategy 'reverse'): the same draws run backward. From cell j a
+sequence draws a predecessor i among {i != j : c_ij > T, the goal outside i's field}
+with probability exp(c_ij) / sum_k exp(c_kj), and learns the event i -> j, its state
+p_i and s' = p_j, as forward replay would; then it goes on from i. A sequence starts at
+any cell with a predecessor, drawn uniformly, the goal's cells included, and never
+ends at the goal (it draws no cell whose field holds it): each event learns from a
+value its sequence has just updated, so the goal's value travels a whole sequence in
+one pass, where a forward sequence carries it one event.
+
 Choices written down here:
 - Start cells are drawn uniformly among the *startable* cells (C_i not empty and
   the goal outside the field): a sequence started elsewhere would end at once with
@@ -28,6 +37,7 @@ Choices written down here:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -82,9 +92,13 @@ class ReplayTables(NamedTuple):
     row_ptr (N + 1,): row i's replayable targets are targets[row_ptr[i]:row_ptr[i+1]]
     (c_ij > T); keep and alias, the row's alias table for drawing j with probability
     exp(c_ij) / sum_k exp(c_ik) (one uniform: its integer part picks a slot, its
-    fraction decides keep or alias); actions, the action of each pair. goal_cell (N,) bool: the goal
-    lies in the cell's field. act_ptr, act_idx, act_p: the normalised activations
-    at each cell centre (CSR). startable (S,) int64: cells a sequence can start at.
+    fraction decides keep or alias); actions, the action of each pair; strength, its
+    c_ij. goal_cell (N,) bool: the goal
+    lies in the cell's field; terminal (pairs,) bool: the pair's s' is (the goal lies in
+    the field of the cell it leads to). act_ptr, act_idx, act_p: the normalised
+    activations at each cell centre (CSR). startable (S,) int64: cells a sequence can
+    start at. Reverse tables (:func:`replay_tables` with reverse) hold in row j the
+    predecessors i of j: pair (j, i) is the event i -> j.
     next_ptr, next_idx, next_p: normalised activations (CSR) of the next states s',
     and next_row (pairs,): the row of pair m's s' in them. With transitions to the
     centres these are the centre table itself (the same arrays) and the target j;
@@ -97,7 +111,9 @@ class ReplayTables(NamedTuple):
     keep: np.ndarray
     alias: np.ndarray
     actions: np.ndarray
+    strength: np.ndarray
     goal_cell: np.ndarray
+    terminal: np.ndarray
     act_ptr: np.ndarray
     act_idx: np.ndarray
     act_p: np.ndarray
@@ -109,18 +125,27 @@ class ReplayTables(NamedTuple):
 
 
 def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: float,
-                  step: float | None = None) -> ReplayTables:
+                  step: float | None = None, reverse: bool = False) -> ReplayTables:
     """Per-row sampling tables and centre activations for one replay phase.
 
-    step: None, the next state of pair (i, j) is the centre p_j (docs/model.md section 5);
-    a length (m), it is p_i + step * (cos theta_a, sin theta_a), the place one action
-    away, as in the authors' simulator.
+    step: None, the next state of the event i -> j is the centre p_j (docs/model.md
+    section 5); a length (m), it is p_i + step * (cos theta_a, sin theta_a), the place one
+    action away, as in the authors' simulator. reverse: row j draws among j's
+    predecessors, for reverse replay (see the module's docstring).
     """
     n = path_matrix.n_cells
+    goal_cell = cells.fields_containing(goal)
     strong = path_matrix.values > threshold
-    rows = path_matrix.rows[strong]
-    targets = path_matrix.indices[strong]
+    source = path_matrix.rows[strong]
+    target = path_matrix.indices[strong]
     c = path_matrix.values[strong]
+    if reverse:  # grouped by j; no event leaves a cell whose field holds the goal
+        kept = ~goal_cell[source]
+        order = np.lexsort((source[kept], target[kept]))
+        source, target, c = source[kept][order], target[kept][order], c[kept][order]
+        rows, drawn = target, source
+    else:
+        rows, drawn = source, target
     row_ptr = np.searchsorted(rows, np.arange(n + 1)).astype(np.int64)
     counts = np.diff(row_ptr)
     # exp(c_ij - max_k c_ik): the row maximum is subtracted against overflow.
@@ -130,23 +155,22 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
         row_max = np.repeat(np.maximum.reduceat(c, row_ptr[:-1][nonempty]), counts[nonempty])
     weights = np.exp(c - row_max)
     keep, alias = alias_tables(row_ptr, weights, np.flatnonzero(nonempty))
-    d = cells.centres[targets] - cells.centres[rows]
+    d = cells.centres[target] - cells.centres[source]
     actions = (np.rint(np.arctan2(d[:, 1], d[:, 0]) / (np.pi / 4)).astype(np.int64)
                % N_ACTIONS)
-    goal_cell = cells.fields_containing(goal)
-    startable = np.flatnonzero((counts > 0) & ~goal_cell).astype(np.int64)
+    startable = np.flatnonzero(nonempty if reverse else nonempty & ~goal_cell).astype(np.int64)
     centre = cells.centre_activations()
     if step is None:
         next_ptr, next_idx, next_p = centre.indptr, centre.indices, centre.normalised
-        next_row = targets
+        next_row = target
     else:
         heading = actions * (np.pi / 4)
-        points = cells.centres[rows] + step * np.stack([np.cos(heading), np.sin(heading)], 1)
+        points = cells.centres[source] + step * np.stack([np.cos(heading), np.sin(heading)], 1)
         next_ptr, next_idx, next_p = sparse_activations(cells, points)
-        next_row = np.arange(len(targets))
-    return ReplayTables(row_ptr, targets.astype(np.int64), keep, alias, actions, goal_cell,
-                        centre.indptr, centre.indices, centre.normalised, startable,
-                        next_ptr, next_idx.astype(np.int64), next_p,
+        next_row = np.arange(len(target))
+    return ReplayTables(row_ptr, drawn.astype(np.int64), keep, alias, actions, c, goal_cell,
+                        goal_cell[target], centre.indptr, centre.indices, centre.normalised,
+                        startable, next_ptr, next_idx.astype(np.int64), next_p,
                         next_row.astype(np.int64))
 
 
@@ -166,7 +190,8 @@ CHUNK_EVENTS = 1 << 22
 
 def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic, goal,
            budget: int, cfg: ReplayConfig, seed: int, step: float | None = None,
-           chunk: int = CHUNK_EVENTS, free: np.ndarray | None = None) -> ReplayStats:
+           chunk: int = CHUNK_EVENTS, free: np.ndarray | None = None,
+           reverse: bool = False) -> ReplayStats:
     """Perform ``budget`` replay events (numba kernel); updates actor_critic.V/Q in place.
 
     goal: (2,) metres. Learning parameters come from ``actor_critic.cfg``. step: the
@@ -175,18 +200,19 @@ def replay(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic
     :func:`pcnav.core.replay_kernel.kernel_events`).
     free: (N, 8) bool, the actions free at each cell's centre by the robot's own mask;
     an event whose action is blocked there teaches the critic only (None: every action
-    is taught, the paper).
+    is taught, the paper). reverse: reverse replay (the module's docstring).
     """
     return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
-                partial(kernel_events, chunk=chunk))
+                reverse, partial(kernel_events, chunk=chunk))
 
 
 def replay_reference(path_matrix: PathMatrix, cells: PlaceCells, actor_critic: ActorCritic,
                      goal, budget: int, cfg: ReplayConfig, seed: int,
-                     step: float | None = None, free: np.ndarray | None = None) -> ReplayStats:
+                     step: float | None = None, free: np.ndarray | None = None,
+                     reverse: bool = False) -> ReplayStats:
     """The same events as :func:`replay` in plain Python (slow; for tests and benchmarks)."""
     return _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
-                _reference_events)
+                reverse, _reference_events)
 
 
 def transition_step(cfg: ReplayConfig, step: float | None) -> float | None:
@@ -198,14 +224,16 @@ def transition_step(cfg: ReplayConfig, step: float | None) -> float | None:
     return float(step)
 
 
-def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
+def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free, reverse,
          events_fn) -> ReplayStats:
     start = time.perf_counter()
     stats = ReplayStats()
     state = seed_state(seed)
     if budget > 0:
+        if reverse and cfg.follow_policy:
+            raise ValueError("replay.follow_policy draws forward events only, not reverse")
         tables = replay_tables(path_matrix, cells, goal, cfg.threshold,
-                               transition_step(cfg, step))
+                               transition_step(cfg, step), reverse)
         if len(tables.startable):
             ends = np.zeros(len(END_RULES), dtype=np.int64)
             if free is None:
@@ -213,7 +241,8 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
             stats.events, stats.sequences = events_fn(
                 tables, actor_critic, np.asarray(free, dtype=np.bool_), int(budget),
                 int(cfg.max_sequence_events), float(cfg.actor_bound),
-                cfg.bound_rule == "shift" and cfg.actor_bound > 0.0, state, ends)
+                cfg.bound_rule == "shift" and cfg.actor_bound > 0.0, state, ends, reverse,
+                cfg.follow_policy)
             stats.ends = dict(zip(END_RULES, (int(e) for e in ends), strict=True))
             stats.mean_sequence_length = stats.events / stats.sequences
     stats.seconds = time.perf_counter() - start
@@ -222,9 +251,9 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free,
 
 # ------------------------------------------------------ plain-Python reference
 def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
-                      shift, state, ends):
+                      shift, state, ends, reverse, follow_policy):
     """The kernel's loop, one statement for one, on Python lists and ints."""
-    (row_ptr, targets, keep, alias, actions, goal_cell, act_ptr, act_idx, act_p,
+    (row_ptr, targets, keep, alias, actions, strength, _, terminal, act_ptr, act_idx, act_p,
      startable, next_ptr, next_idx, next_p, next_row) = (t.tolist() for t in tables)
     V, Q, free = ac.V.tolist(), ac.Q.tolist(), free.tolist()
     lc = ac.cfg
@@ -244,32 +273,37 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
             if lo == hi:
                 ends[DEAD_END] += 1
                 break
-            x = uniform_reference(s) * (hi - lo)
-            slot = min(int(x), hi - lo - 1)
-            m = lo + slot
-            if x - slot >= keep[m]:
-                m = alias[m]
+            if follow_policy:
+                m = _policy_draw_reference(uniform_reference(s), lo, hi, actions, strength,
+                                           Q, act_ptr, act_idx, act_p, i)
+            else:
+                x = uniform_reference(s) * (hi - lo)
+                slot = min(int(x), hi - lo - 1)
+                m = lo + slot
+                if x - slot >= keep[m]:
+                    m = alias[m]
             j = targets[m]
             if in_sequence[j] == sequences:
                 ends[LOOP] += 1
                 break
-            v_s = state_value_reference(V, act_ptr, act_idx, act_p, i)
-            if goal_cell[j]:
+            e = j if reverse else i  # the event's state: e -> the other
+            v_s = state_value_reference(V, act_ptr, act_idx, act_p, e)
+            if terminal[m]:
                 delta = 1.0 - v_s
             else:
                 delta = gamma * state_value_reference(V, next_ptr, next_idx, next_p,
                                                       next_row[m]) - v_s
             a = actions[m]
-            learn_reference(V, Q, act_ptr[i], act_ptr[i + 1], act_idx, act_p, a, delta,
-                            alpha_v, alpha_q if free[i][a] else 0.0, policy_gradient,
+            learn_reference(V, Q, act_ptr[e], act_ptr[e + 1], act_idx, act_p, a, delta,
+                            alpha_v, alpha_q if free[e][a] else 0.0, policy_gradient,
                             0.0 if shift else bound)
             if shift:
-                for n in range(act_ptr[i], act_ptr[i + 1]):
+                for n in range(act_ptr[e], act_ptr[e + 1]):
                     shift_row_reference(Q[act_idx[n]], bound)
             events += 1
             length += 1
             in_sequence[j] = sequences
-            if goal_cell[j]:
+            if terminal[m] and not reverse:
                 ends[GOAL] += 1
                 break
             if events == budget:
@@ -284,3 +318,24 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
     ac.Q[:] = Q
     state[:] = s
     return events, sequences
+
+
+def _policy_draw_reference(u, lo, hi, actions, strength, Q, act_ptr, act_idx, act_p, i):
+    """The kernel's _policy_draw: pair m of row i with probability exp(c_m + Q_a_m(p_i))
+    over the row, in the same order of operations."""
+    preference = [0.0] * N_ACTIONS
+    for n in range(act_ptr[i], act_ptr[i + 1]):
+        for a in range(N_ACTIONS):
+            preference[a] += act_p[n] * Q[act_idx[n]][a]
+    odds = [strength[m] + preference[actions[m]] for m in range(lo, hi)]
+    top = max(odds)
+    odds = [math.exp(o - top) for o in odds]
+    total = 0.0
+    for o in odds:
+        total += o
+    x, acc = u * total, 0.0
+    for m in range(hi - lo - 1):
+        acc += odds[m]
+        if x < acc:
+            return lo + m
+    return hi - 1

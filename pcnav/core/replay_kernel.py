@@ -23,6 +23,7 @@ fast is the layout (:func:`packed_tables`) and the arithmetic on it:
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numba
@@ -64,9 +65,9 @@ class PackedTables(NamedTuple):
     width: np.uint64
 
 
-def packed_tables(tables, free: np.ndarray) -> PackedTables:
-    """The kernel's layout of ``tables`` (ReplayTables); free (N, 8) bool, the actions
-    an event may teach the actor at each cell's centre."""
+def packed_tables(tables, free: np.ndarray, reverse: bool = False) -> PackedTables:
+    """The kernel's layout of ``tables`` (ReplayTables; reverse: reverse replay's); free
+    (N, 8) bool, the actions an event may teach the actor at each cell's centre."""
     n = len(tables.row_ptr) - 1
     counts = np.diff(tables.row_ptr)
     lengths = np.diff(tables.act_ptr)
@@ -76,11 +77,11 @@ def packed_tables(tables, free: np.ndarray) -> PackedTables:
                               ("place cells active at one centre", width, _LENGTH_BITS)):
         if value >= 1 << bits:
             raise ValueError(f"replay kernel: {value} {what}, more than its {bits}-bit field holds")
-    rows = np.repeat(np.arange(n), counts)
+    state = tables.targets if reverse else np.repeat(np.arange(n), counts)  # each event's
     outcome = (tables.targets.astype(np.uint64)
                | tables.actions.astype(np.uint64) << _ACTION_SHIFT
-               | np.where(tables.goal_cell[tables.targets], _GOAL_BIT, np.uint64(0))
-               | np.where(free[rows, tables.actions], _FREE_BIT, np.uint64(0)))
+               | np.where(tables.terminal, _GOAL_BIT, np.uint64(0))
+               | np.where(free[state, tables.actions], _FREE_BIT, np.uint64(0)))
     first = np.repeat(tables.row_ptr[:-1], counts)
     threshold = keep_thresholds(tables.keep, np.arange(len(tables.keep)) - first)
     slot = np.stack([threshold.view(np.uint64), outcome | outcome[tables.alias] << np.uint64(32)],
@@ -107,20 +108,54 @@ def keep_thresholds(keep: np.ndarray, slots: np.ndarray) -> np.ndarray:
     return np.where(t - slots < keep, np.nextafter(t, np.inf), t)
 
 
+@numba.njit(inline="always")
+def _policy_draw(u, first, count, slot, strength, Q, act_idx, weights, act_code, a0, row_length,
+                 preference, odds):
+    """The pair drawn by the uniform u among cell i's ``count`` pairs from ``first``, with
+    probability exp(c_ij + Q_a(p_i)) / sum_k exp(c_ik + Q_a_k(p_i)) (``follow_policy``):
+    Q_a(p_i) the actor's preferences at i's centre (its activation row from a0). Fills
+    the scratch arrays preference (8,) and odds (>= count,)."""
+    preference[:] = 0.0
+    for n in range(a0, a0 + row_length):
+        k, p = act_idx[n], weights[act_code[n]]
+        for a in range(8):
+            preference[a] += p * Q[k, a]
+    top = -np.inf
+    for m in range(count):
+        a = (slot[2 * (first + m) + 1] >> _ACTION_SHIFT) & np.uint64(7)
+        odds[m] = strength[first + m] + preference[a]
+        top = max(top, odds[m])
+    total = 0.0
+    for m in range(count):
+        odds[m] = math.exp(odds[m] - top)
+        total += odds[m]
+    x = u * total
+    acc = 0.0
+    for m in range(count - 1):
+        acc += odds[m]
+        if x < acc:
+            return first + m
+    return first + count - 1
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, startable, next_ptr,
                    next_idx, next_p, to_centres, V, Q, gamma, alpha_v, alpha_q, policy_gradient,
-                   bound, shift, budget, max_length, state, ends, events, sequences, stop):
+                   bound, shift, budget, max_length, state, ends, events, sequences, stop,
+                   reverse, strength, follow_policy, max_pairs):
     """The event loop from ``events`` events and ``sequences`` sequences done, until the
     first sequence that ends at or after ``stop`` (<= budget) events; updates V (N + 1,:
     the last entry is the padding's 0), Q, state and ends (5,) in place; returns
     (events, sequences). next_ptr, next_idx, next_p: the next states' activations (CSR),
-    read unless to_centres."""
+    read unless to_centres. reverse: the event drawn from cell i to j is j -> i.
+    follow_policy: draw by :func:`_policy_draw` (strength (pairs,), the c_ij; max_pairs,
+    the most pairs of a row) rather than the alias tables."""
     n_start = startable.shape[0]
     threshold = slot.view(np.float64)
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
     pi = np.empty(8)
     row_idx, row_p = np.empty(width, dtype=np.uint32), np.empty(width)  # for learn
+    preference, odds = np.empty(8), np.empty(max_pairs)  # for _policy_draw
     s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
     one, two = np.uint64(1), np.uint64(2)
     while events < stop:
@@ -135,17 +170,25 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
                 ends[DEAD_END] += 1
                 break
             top, s0, s1, s2, s3 = xoshiro_step(s0, s1, s2, s3)
-            x = np.float64(top) * TWO_M53 * n_pairs  # u n_i < n_i: no clamp needed
-            m = two * ((c & _LOW32) + np.uint64(x))
-            kept = x < threshold[m]
+            if follow_policy:
+                m = two * np.uint64(_policy_draw(
+                    np.float64(top) * TWO_M53, int(c & _LOW32), int(n_pairs), slot, strength,
+                    Q, act_idx, weights, act_code, i * width, c >> _LENGTH_SHIFT, preference,
+                    odds))
+                kept = True
+            else:
+                x = np.float64(top) * TWO_M53 * n_pairs  # u n_i < n_i: no clamp needed
+                m = two * ((c & _LOW32) + np.uint64(x))
+                kept = x < threshold[m]
             word = slot[m + one] & _LOW32 if kept else slot[m + one] >> np.uint64(32)
             j = word & _TARGET
             if in_sequence[j] == sequences:
                 ends[LOOP] += 1
                 break
-            # TD(0) with s = centre of i and s' = the pair's next state, weights before the
+            # TD(0) with s = centre of e and s' = the pair's next state, weights before the
             # update. (Written out rather than through state_value/learn: faster here.)
-            a0 = i * width
+            e, other = (j, i) if reverse else (i, j)
+            a0 = e * width
             v_s = 0.0
             for n in range(a0, a0 + width):
                 v_s += weights[act_code[n]] * V[act_idx[n]]
@@ -154,8 +197,8 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
                 delta = 1.0 - v_s
             else:
                 v_next = 0.0
-                if to_centres:  # s' = centre of j: the padded centre table, faster
-                    b0 = j * width
+                if to_centres:  # s' = centre of the other: the padded centre table, faster
+                    b0 = other * width
                     for n in range(b0, b0 + width):
                         v_next += weights[act_code[n]] * V[act_idx[n]]
                 else:
@@ -165,7 +208,7 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
                 delta = gamma * v_next - v_s
             a = (word >> _ACTION_SHIFT) & np.uint64(7)
             alpha_a = alpha_q if word & _FREE_BIT else 0.0  # a blocked action: critic only
-            row_length = c >> _LENGTH_SHIFT
+            row_length = cell[e] >> _LENGTH_SHIFT
             if policy_gradient:
                 for n in range(row_length):
                     row_idx[n] = act_idx[a0 + n]
@@ -190,7 +233,7 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
             events += 1
             length += 1
             in_sequence[j] = sequences
-            if goal:
+            if goal and not reverse:
                 ends[GOAL] += 1
                 break
             if events == budget:
@@ -206,12 +249,14 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
 
 
 def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bound: float,
-                  shift: bool, state: np.ndarray, ends: np.ndarray,
-                  chunk: int) -> tuple[int, int]:
+                  shift: bool, state: np.ndarray, ends: np.ndarray, reverse: bool,
+                  follow_policy: bool, chunk: int) -> tuple[int, int]:
     """``budget`` events on ``tables`` (ReplayTables) from the PRNG ``state``, updating
     ac.V / ac.Q, state and ends in place; returns (events, sequences). bound > 0 keeps
     the changed actor weights within [-bound, bound]: by clipping, or (shift) by
-    :func:`pcnav.core.kernels.shift_row`; shift needs bound > 0.
+    :func:`pcnav.core.kernels.shift_row`; shift needs bound > 0. reverse: the tables are
+    reverse replay's (:func:`pcnav.core.replay.replay_tables`); follow_policy: draws follow
+    the actor (:func:`_policy_draw`; forward replay only).
 
     The kernel runs in chunks: each call ends at the first sequence end after ``chunk``
     more events, so no sequence is cut in two and only the PRNG state and the counters
@@ -220,7 +265,7 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
     """
     lc = ac.cfg
     to_centres = tables.next_ptr is tables.act_ptr  # see replay_tables
-    packed = packed_tables(tables, free)
+    packed = packed_tables(tables, free, reverse)
     next_table = (tables.next_ptr.astype(np.uint64), tables.next_idx.astype(np.uint64),
                   tables.next_p)
     V = np.append(ac.V, 0.0)  # the padding's weight, 0 throughout
@@ -231,7 +276,8 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
                 *packed, tables.startable, *next_table, to_centres, V, ac.Q,
                 float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
                 lc.actor_rule == "policy-gradient", bound, shift, budget, max_length, state,
-                ends, events, sequences, min(budget, events + chunk))
+                ends, events, sequences, min(budget, events + chunk), reverse,
+                tables.strength, follow_policy, max(int(np.diff(tables.row_ptr).max()), 1))
     finally:
         ac.V[:] = V[:-1]
     return int(events), int(sequences)

@@ -13,6 +13,8 @@ pair and one TD(0) learning update with the online rule.
   (:mod:`pcnav.core.experience`).
 - ``prioritized``: prioritised sweeping over the path matrix's pairs
   (:mod:`pcnav.core.prioritized`).
+- ``reverse``: the paper's draws run backward, from cell j to a predecessor i with
+  probability exp(c_ij) / sum_k exp(c_kj), learning i -> j (:mod:`pcnav.core.replay`).
 
 Each is declared, with what it needs, in :mod:`pcnav.config.strategies`, and run here
 (:data:`RUNS`).
@@ -84,9 +86,10 @@ class Phase(NamedTuple):
     free: np.ndarray | None
 
 
-def _path_matrix_replay(cfg: ReplayConfig, phase: Phase) -> ReplayStats:
+def _path_matrix_replay(cfg: ReplayConfig, phase: Phase, reverse: bool = False) -> ReplayStats:
     return replay(phase.path_matrix, phase.cells, phase.actor_critic, phase.goal, phase.budget,
-                  cfg, phase.seed, phase.step, free=phase.free if cfg.free_actions else None)
+                  cfg, phase.seed, phase.step, free=phase.free if cfg.free_actions else None,
+                  reverse=reverse)
 
 
 def _max_connection(cfg: ReplayConfig, phase: Phase) -> ReplayStats:
@@ -113,6 +116,7 @@ RUNS: dict[str, Callable[[ReplayConfig, Phase], ReplayStats]] = {
     "johnson-redish": _path_matrix_replay,  # on its own path matrix (new_path_matrix)
     "experience": _experience,
     "prioritized": _prioritized,
+    "reverse": lambda cfg, phase: _path_matrix_replay(cfg, phase, reverse=True),
 }
 """How each declared strategy (pcnav.config.STRATEGIES) runs one phase."""
 
