@@ -92,8 +92,8 @@ class ReplayTables(NamedTuple):
     row_ptr (N + 1,): row i's replayable targets are targets[row_ptr[i]:row_ptr[i+1]]
     (c_ij > T); keep and alias, the row's alias table for drawing j with probability
     exp(c_ij) / sum_k exp(c_ik) (one uniform: its integer part picks a slot, its
-    fraction decides keep or alias); actions, the action of each pair; strength, its
-    c_ij. goal_cell (N,) bool: the goal
+    fraction decides keep or alias); actions, the action of each pair; weight, its
+    exp(c_ij - max_k c_ik). goal_cell (N,) bool: the goal
     lies in the cell's field; terminal (pairs,) bool: the pair's s' is (the goal lies in
     the field of the cell it leads to). act_ptr, act_idx, act_p: the normalised
     activations at each cell centre (CSR). startable (S,) int64: cells a sequence can
@@ -111,7 +111,7 @@ class ReplayTables(NamedTuple):
     keep: np.ndarray
     alias: np.ndarray
     actions: np.ndarray
-    strength: np.ndarray
+    weight: np.ndarray
     goal_cell: np.ndarray
     terminal: np.ndarray
     act_ptr: np.ndarray
@@ -168,7 +168,7 @@ def replay_tables(path_matrix: PathMatrix, cells: PlaceCells, goal, threshold: f
         points = cells.centres[source] + step * np.stack([np.cos(heading), np.sin(heading)], 1)
         next_ptr, next_idx, next_p = sparse_activations(cells, points)
         next_row = np.arange(len(target))
-    return ReplayTables(row_ptr, drawn.astype(np.int64), keep, alias, actions, c, goal_cell,
+    return ReplayTables(row_ptr, drawn.astype(np.int64), keep, alias, actions, weights, goal_cell,
                         goal_cell[target], centre.indptr, centre.indices, centre.normalised,
                         startable, next_ptr, next_idx.astype(np.int64), next_p,
                         next_row.astype(np.int64))
@@ -253,7 +253,7 @@ def _run(path_matrix, cells, actor_critic, goal, budget, cfg, seed, step, free, 
 def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_length, bound,
                       shift, state, ends, reverse, follow_policy):
     """The kernel's loop, one statement for one, on Python lists and ints."""
-    (row_ptr, targets, keep, alias, actions, strength, _, terminal, act_ptr, act_idx, act_p,
+    (row_ptr, targets, keep, alias, actions, weight, _, terminal, act_ptr, act_idx, act_p,
      startable, next_ptr, next_idx, next_p, next_row) = (t.tolist() for t in tables)
     V, Q, free = ac.V.tolist(), ac.Q.tolist(), free.tolist()
     lc = ac.cfg
@@ -274,7 +274,7 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
                 ends[DEAD_END] += 1
                 break
             if follow_policy:
-                m = _policy_draw_reference(uniform_reference(s), lo, hi, actions, strength,
+                m = _policy_draw_reference(uniform_reference(s), lo, hi, actions, weight,
                                            Q, act_ptr, act_idx, act_p, i)
             else:
                 x = uniform_reference(s) * (hi - lo)
@@ -320,16 +320,16 @@ def _reference_events(tables: ReplayTables, ac: ActorCritic, free, budget, max_l
     return events, sequences
 
 
-def _policy_draw_reference(u, lo, hi, actions, strength, Q, act_ptr, act_idx, act_p, i):
+def _policy_draw_reference(u, lo, hi, actions, weight, Q, act_ptr, act_idx, act_p, i):
     """The kernel's _policy_draw: pair m of row i with probability exp(c_m + Q_a_m(p_i))
     over the row, in the same order of operations."""
     preference = [0.0] * N_ACTIONS
     for n in range(act_ptr[i], act_ptr[i + 1]):
         for a in range(N_ACTIONS):
             preference[a] += act_p[n] * Q[act_idx[n]][a]
-    odds = [strength[m] + preference[actions[m]] for m in range(lo, hi)]
-    top = max(odds)
-    odds = [math.exp(o - top) for o in odds]
+    top = max(preference[actions[m]] for m in range(lo, hi))
+    factor = {a: math.exp(preference[a] - top) for a in set(actions[lo:hi])}
+    odds = [weight[m] * factor[actions[m]] for m in range(lo, hi)]
     total = 0.0
     for o in odds:
         total += o

@@ -109,25 +109,29 @@ def keep_thresholds(keep: np.ndarray, slots: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(inline="always")
-def _policy_draw(u, first, count, slot, strength, Q, act_idx, weights, act_code, a0, row_length,
-                 preference, odds):
+def _policy_draw(u, first, count, slot, weight, Q, act_idx, weights, act_code, a0, row_length,
+                 preference, factor, odds):
     """The pair drawn by the uniform u among cell i's ``count`` pairs from ``first``, with
     probability exp(c_ij + Q_a(p_i)) / sum_k exp(c_ik + Q_a_k(p_i)) (``follow_policy``):
-    Q_a(p_i) the actor's preferences at i's centre (its activation row from a0). Fills
-    the scratch arrays preference (8,) and odds (>= count,)."""
+    Q_a(p_i) the actor's preferences at i's centre (its activation row from a0). Each
+    pair's odds are its weight exp(c_ij - max_k c_ik) times exp(Q_a(p_i) - the row's
+    greatest Q_a), one exp per action. Fills the scratch arrays preference and factor
+    (8,) and odds (>= count,)."""
     preference[:] = 0.0
     for n in range(a0, a0 + row_length):
         k, p = act_idx[n], weights[act_code[n]]
         for a in range(8):
             preference[a] += p * Q[k, a]
     top = -np.inf
-    for m in range(count):
-        a = (slot[2 * (first + m) + 1] >> _ACTION_SHIFT) & np.uint64(7)
-        odds[m] = strength[first + m] + preference[a]
-        top = max(top, odds[m])
+    for m in range(first, first + count):
+        top = max(top, preference[(slot[2 * m + 1] >> _ACTION_SHIFT) & np.uint64(7)])
+    factor[:] = -1.0
     total = 0.0
     for m in range(count):
-        odds[m] = math.exp(odds[m] - top)
+        a = (slot[2 * (first + m) + 1] >> _ACTION_SHIFT) & np.uint64(7)
+        if factor[a] < 0.0:
+            factor[a] = math.exp(preference[a] - top)
+        odds[m] = weight[first + m] * factor[a]
         total += odds[m]
     x = u * total
     acc = 0.0
@@ -142,20 +146,20 @@ def _policy_draw(u, first, count, slot, strength, Q, act_idx, weights, act_code,
 def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, startable, next_ptr,
                    next_idx, next_p, to_centres, V, Q, gamma, alpha_v, alpha_q, policy_gradient,
                    bound, shift, budget, max_length, state, ends, events, sequences, stop,
-                   reverse, strength, follow_policy, max_pairs):
+                   reverse, weight, follow_policy, max_pairs):
     """The event loop from ``events`` events and ``sequences`` sequences done, until the
     first sequence that ends at or after ``stop`` (<= budget) events; updates V (N + 1,:
     the last entry is the padding's 0), Q, state and ends (5,) in place; returns
     (events, sequences). next_ptr, next_idx, next_p: the next states' activations (CSR),
     read unless to_centres. reverse: the event drawn from cell i to j is j -> i.
-    follow_policy: draw by :func:`_policy_draw` (strength (pairs,), the c_ij; max_pairs,
-    the most pairs of a row) rather than the alias tables."""
+    follow_policy: draw by :func:`_policy_draw` (weight (pairs,), exp(c_ij - max_k c_ik);
+    max_pairs, the most pairs of a row) rather than the alias tables."""
     n_start = startable.shape[0]
     threshold = slot.view(np.float64)
     in_sequence = np.full(V.shape[0], -1, dtype=np.int64)  # id of the last sequence holding it
     pi = np.empty(8)
     row_idx, row_p = np.empty(width, dtype=np.uint32), np.empty(width)  # for learn
-    preference, odds = np.empty(8), np.empty(max_pairs)  # for _policy_draw
+    preference, factor, odds = np.empty(8), np.empty(8), np.empty(max_pairs)  # _policy_draw
     s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
     one, two = np.uint64(1), np.uint64(2)
     while events < stop:
@@ -172,9 +176,9 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
             top, s0, s1, s2, s3 = xoshiro_step(s0, s1, s2, s3)
             if follow_policy:
                 m = two * np.uint64(_policy_draw(
-                    np.float64(top) * TWO_M53, int(c & _LOW32), int(n_pairs), slot, strength,
+                    np.float64(top) * TWO_M53, int(c & _LOW32), int(n_pairs), slot, weight,
                     Q, act_idx, weights, act_code, i * width, c >> _LENGTH_SHIFT, preference,
-                    odds))
+                    factor, odds))
                 kept = True
             else:
                 x = np.float64(top) * TWO_M53 * n_pairs  # u n_i < n_i: no clamp needed
@@ -277,7 +281,7 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
                 float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
                 lc.actor_rule == "policy-gradient", bound, shift, budget, max_length, state,
                 ends, events, sequences, min(budget, events + chunk), reverse,
-                tables.strength, follow_policy, max(int(np.diff(tables.row_ptr).max()), 1))
+                tables.weight, follow_policy, max(int(np.diff(tables.row_ptr).max()), 1))
     finally:
         ac.V[:] = V[:-1]
     return int(events), int(sequences)
