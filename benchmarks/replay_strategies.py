@@ -4,10 +4,10 @@ A naive first episode (the momentum policy, online TD and path-matrix learning,
 0.08 m steps, valid moves of the point robot) walks from start 2 to the goal in a
 cluttered 2.2 m x 3.0 m arena with 20 random 0.25 m walls, filling at once the
 paper's path matrix, a Johnson-Redish path matrix and an experience buffer. Each
-strategy then replays from a copy of the learner after a warm-up call (numba
-compilation excluded); the best of --repeats runs is kept. Ratios are against
-'path-matrix' in the same run, so the comparison holds at equal compute as well
-as at equal events.
+strategy (and the paper's with ``replay.follow_policy``) then replays from a copy of
+the learner after a warm-up call (numba compilation excluded); the best of --repeats
+runs is kept. Ratios are against 'path-matrix' in the same run, so the comparison
+holds at equal compute as well as at equal events.
 
     .venv/bin/python benchmarks/replay_strategies.py [--json] [--budget B]
 
@@ -63,8 +63,15 @@ def first_episode(cfg: Config, seed: int, max_steps: int):
     return cells, learner, matrices, buffer, steps, reached
 
 
+FOLLOW = "path-matrix, follow_policy"
+"""The paper's replay with draws that follow the actor (replay.follow_policy)."""
+
+
 def timed(strategy: str, cfg: Config, cells, learner, matrices, buffer, budget: int):
-    replay_cfg = cfg.replace("replay", strategy=strategy).replay
+    if strategy == FOLLOW:
+        replay_cfg = cfg.replace("replay", follow_policy=True).replay
+    else:
+        replay_cfg = cfg.replace("replay", strategy=strategy).replay
     matrix = matrices["johnson-redish" if strategy == "johnson-redish" else "paper"]
     ac = copy.deepcopy(learner)
     start = time.perf_counter()
@@ -87,7 +94,7 @@ def main() -> None:
           f"{int((matrices['paper'].values > cfg.replay.threshold).sum())} replayable "
           f"connections; {len(buffer)} transitions in the buffer")
     results = {}
-    for strategy in STRATEGIES:
+    for strategy in (*STRATEGIES, FOLLOW):
         timed(strategy, cfg, cells, learner, matrices, buffer, 1000)  # warm-up / compile
         stats, seconds = min((timed(strategy, cfg, cells, learner, matrices, buffer,
                                     int(args.budget)) for _ in range(args.repeats)),
@@ -96,11 +103,11 @@ def main() -> None:
                              "events_per_s": stats.events / seconds if stats.events else 0.0,
                              "converged": stats.converged}
     base = results["path-matrix"]["events_per_s"]
-    print(f"{'strategy':<16}{'events':>12}{'seconds':>10}{'events/s':>14}{'ratio':>8}")
+    print(f"{'strategy':<28}{'events':>12}{'seconds':>10}{'events/s':>14}{'ratio':>8}")
     for strategy, r in results.items():
         r["ratio"] = r["events_per_s"] / base
         note = " (converged: queue empty)" if r["converged"] else ""
-        print(f"{strategy:<16}{r['events']:>12,}{r['seconds']:>10.3f}{r['events_per_s']:>14,.0f}"
+        print(f"{strategy:<28}{r['events']:>12,}{r['seconds']:>10.3f}{r['events_per_s']:>14,.0f}"
               f"{r['ratio']:>8.2f}{note}")
     if args.json:
         print(json.dumps({"budget": int(args.budget), "episode_steps": steps,
