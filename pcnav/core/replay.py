@@ -21,6 +21,11 @@ ends at the goal (it draws no cell whose field holds it): each event learns from
 value its sequence has just updated, so the goal's value travels a whole sequence in
 one pass, where a forward sequence carries it one event.
 
+Draws that follow the actor (cfg.follow_policy, forward replay only): j is drawn with
+probability exp(c_ij + Q_a(p_i)) / sum_k exp(c_ik + Q_a_k(p_i)), Q_a(p_i) the actor's
+preference at p_i for the pair's action before the event's update, so that replay
+evaluates the policy learnt so far rather than the paper's random draws.
+
 Choices written down here:
 - Start cells are drawn uniformly among the *startable* cells (C_i not empty and
   the goal outside the field): a sequence started elsewhere would end at once with
@@ -93,9 +98,9 @@ class ReplayTables(NamedTuple):
     (c_ij > T); keep and alias, the row's alias table for drawing j with probability
     exp(c_ij) / sum_k exp(c_ik) (one uniform: its integer part picks a slot, its
     fraction decides keep or alias); actions, the action of each pair; weight, its
-    exp(c_ij - max_k c_ik). goal_cell (N,) bool: the goal
-    lies in the cell's field; terminal (pairs,) bool: the pair's s' is (the goal lies in
-    the field of the cell it leads to). act_ptr, act_idx, act_p: the normalised
+    exp(c_ij - max_k c_ik). goal_cell (N,) bool: the goal lies in the cell's field;
+    terminal (pairs,) bool: the pair's s' is (the goal lies in the field of the cell it
+    leads to). act_ptr, act_idx, act_p: the normalised
     activations at each cell centre (CSR). startable (S,) int64: cells a sequence can
     start at. Reverse tables (:func:`replay_tables` with reverse) hold in row j the
     predecessors i of j: pair (j, i) is the event i -> j.

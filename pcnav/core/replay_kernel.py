@@ -212,7 +212,7 @@ def _replay_kernel(cell, slot, next_rows, act_idx, weights, act_code, width, sta
                 delta = gamma * v_next - v_s
             a = (word >> _ACTION_SHIFT) & np.uint64(7)
             alpha_a = alpha_q if word & _FREE_BIT else 0.0  # a blocked action: critic only
-            row_length = cell[e] >> _LENGTH_SHIFT
+            row_length = (cell[e] if reverse else c) >> _LENGTH_SHIFT
             if policy_gradient:
                 for n in range(row_length):
                     row_idx[n] = act_idx[a0 + n]
