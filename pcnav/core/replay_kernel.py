@@ -273,6 +273,7 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
     next_table = (tables.next_ptr.astype(np.uint64), tables.next_idx.astype(np.uint64),
                   tables.next_p)
     V = np.append(ac.V, 0.0)  # the padding's weight, 0 throughout
+    max_pairs = max(int(np.diff(tables.row_ptr).max()), 1)  # _policy_draw's scratch
     events = sequences = 0
     try:
         while events < budget:
@@ -281,7 +282,7 @@ def kernel_events(tables, ac, free: np.ndarray, budget: int, max_length: int, bo
                 float(lc.gamma), float(lc.alpha_v), float(lc.alpha_q),
                 lc.actor_rule == "policy-gradient", bound, shift, budget, max_length, state,
                 ends, events, sequences, min(budget, events + chunk), reverse,
-                tables.weight, follow_policy, max(int(np.diff(tables.row_ptr).max()), 1))
+                tables.weight, follow_policy, max_pairs)
     finally:
         ac.V[:] = V[:-1]
     return int(events), int(sequences)
