@@ -207,21 +207,27 @@ def random_walk():
     return cells, matrix, points[1000]
 
 
+def kernel_and_reference(random_walk, rule, masked, cfg, **kwargs):
+    """20,000 events of the kernel and of the plain-Python reference on the random walk,
+    from V rising 0 -> 0.5 (so that learning happens from the start), with the actions
+    of a random mask free or every action; returns ((ac, stats) kernel, (ac, stats) ref)."""
+    cells, matrix, goal = random_walk
+    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
+    results = []
+    for fn in (replay, replay_reference):
+        ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
+        ac.V[:] = np.linspace(0, 0.5, len(cells))
+        results.append((ac, fn(matrix, cells, ac, goal, 20_000, cfg, 9, free=free, **kwargs)))
+    return results
+
+
 @pytest.mark.parametrize("rule", ["td", "policy-gradient"])
 @pytest.mark.parametrize("masked", [False, True])
 @pytest.mark.parametrize("bound, bound_rule", [(0.0, "clip"), (0.05, "clip"), (0.05, "shift")])
 def test_kernel_equals_reference_exactly(random_walk, rule, masked, bound, bound_rule):
-    cells, matrix, goal = random_walk
-    learning = LearningConfig(actor_rule=rule)
-    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
-    results = []
-    for fn in (replay, replay_reference):
-        ac = ActorCritic(len(cells), learning)
-        ac.V[:] = np.linspace(0, 0.5, len(cells))  # so that learning happens from the start
-        cfg = ReplayConfig(actor_bound=bound, bound_rule=bound_rule)
-        stats = fn(matrix, cells, ac, goal, 20_000, cfg, 9, free=free)
-        results.append((ac, stats))
-    (ka, ks), (ra, rs) = results
+    cells = random_walk[0]
+    cfg = ReplayConfig(actor_bound=bound, bound_rule=bound_rule)
+    (ka, ks), (ra, rs) = kernel_and_reference(random_walk, rule, masked, cfg)
     assert ks.events == rs.events == 20_000
     assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends)
     assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
@@ -419,16 +425,9 @@ def test_reverse_draws_predecessors_with_softmax_probabilities():
 @pytest.mark.parametrize("masked", [False, True])
 @pytest.mark.parametrize("transition", ["centres", "one-step"])
 def test_reverse_kernel_equals_reference_exactly(random_walk, rule, masked, transition):
-    cells, matrix, goal = random_walk
-    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
-    results = []
-    for fn in (replay, replay_reference):
-        ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
-        ac.V[:] = np.linspace(0, 0.5, len(cells))
-        cfg = ReplayConfig(transition=transition, actor_bound=0.05)
-        stats = fn(matrix, cells, ac, goal, 20_000, cfg, 9, step=0.08, free=free, reverse=True)
-        results.append((ac, stats))
-    (ka, ks), (ra, rs) = results
+    cfg = ReplayConfig(transition=transition, actor_bound=0.05)
+    (ka, ks), (ra, rs) = kernel_and_reference(random_walk, rule, masked, cfg, step=0.08,
+                                              reverse=True)
     assert ks.events == rs.events == 20_000 and ks.ends["goal"] == 0
     assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends) and ks.ends["loop"] > 0
     assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
@@ -458,16 +457,8 @@ def test_following_the_policy_draws_by_strength_plus_preference():
 @pytest.mark.parametrize("transition", ["centres", "one-step"])
 def test_following_the_policy_kernel_equals_reference_exactly(random_walk, rule, masked,
                                                                transition):
-    cells, matrix, goal = random_walk
-    free = np.random.default_rng(5).random((len(cells), 8)) < 0.7 if masked else None
-    results = []
-    for fn in (replay, replay_reference):
-        ac = ActorCritic(len(cells), LearningConfig(actor_rule=rule))
-        ac.V[:] = np.linspace(0, 0.5, len(cells))
-        cfg = ReplayConfig(transition=transition, follow_policy=True)
-        stats = fn(matrix, cells, ac, goal, 20_000, cfg, 9, step=0.08, free=free)
-        results.append((ac, stats))
-    (ka, ks), (ra, rs) = results
+    cfg = ReplayConfig(transition=transition, follow_policy=True)
+    (ka, ks), (ra, rs) = kernel_and_reference(random_walk, rule, masked, cfg, step=0.08)
     assert ks.events == rs.events == 20_000 and ks.ends["goal"] > 0
     assert (ks.sequences, ks.ends) == (rs.sequences, rs.ends)
     assert np.array_equal(ka.V, ra.V) and np.array_equal(ka.Q, ra.Q)
