@@ -201,3 +201,37 @@ def wall_distances(points: np.ndarray, walls: np.ndarray, thickness: float) -> n
     across = np.abs(r[..., 0] * u[..., 1] - r[..., 1] * u[..., 0])
     inside = (along >= 0) & (along <= length) & (across <= 0.5 * thickness)
     return np.where(inside, 0.0, outside).min(axis=1)
+
+
+def _closest_points(p: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(P, 2) the point of segment s (P, 4) nearest to point p (P, 2), pair by pair."""
+    a, d = s[:, :2], s[:, 2:] - s[:, :2]
+    dd = (d * d).sum(axis=1)
+    t = np.clip(((p - a) * d).sum(axis=1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return a + t[:, None] * d
+
+
+def narrow_gaps(walls: np.ndarray, thickness: float, width: float) -> np.ndarray:
+    """(G, 4) segments that close every gap narrower than ``width`` (m) between two walls.
+
+    walls (K, 4): segments, each a box ``thickness`` wide. A gap is the space between two
+    walls whose boxes lie 0 < w < width apart (walls that touch or cross leave none); its
+    segment joins their nearest points. A wall, the segment and the other wall form one
+    connected barrier, so nothing passes between the two walls there.
+    """
+    walls = np.asarray(walls, dtype=float).reshape(-1, 4)
+    i, j = np.triu_indices(len(walls), k=1)
+    apart = segment_distances(walls, walls)[i, j] - thickness
+    narrow = (apart > 0) & (apart < width)
+    i, j = i[narrow], j[narrow]
+    a, b = walls[i], walls[j]
+    candidates = [(a[:, :2], _closest_points(a[:, :2], b)),
+                  (a[:, 2:], _closest_points(a[:, 2:], b)),
+                  (_closest_points(b[:, :2], a), b[:, :2]),
+                  (_closest_points(b[:, 2:], a), b[:, 2:])]
+    lengths = np.array([np.linalg.norm(p - q, axis=1) for p, q in candidates])  # (4, G)
+    best = lengths.argmin(axis=0) if len(i) else np.zeros(0, dtype=int)
+    rows = np.arange(len(i))
+    p = np.stack([c[0] for c in candidates])[best, rows]
+    q = np.stack([c[1] for c in candidates])[best, rows]
+    return np.hstack([p, q]).reshape(-1, 4)

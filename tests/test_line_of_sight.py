@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from pcnav.config import PlaceCellConfig
+from pcnav.config import PlaceCellConfig, RobotConfig
 from pcnav.core.place_cells import PlaceCells, sees, uncovered_spot
+from pcnav.geometry import narrow_gaps
 from pcnav.sim.world import World
 
 ALPHA = 0.001
@@ -89,3 +90,47 @@ def test_the_coverage_check_sees_space_whose_fields_are_all_behind_walls():
     sight = PlaceCells(centres, disc.radii, ALPHA, np.array(slot), 0.01)
     (x, y), depth = uncovered_spot(sight, world(slot, arena))
     assert depth == 0.0 and abs(y) < 0.015 and abs(x) < 0.3
+
+
+def test_narrow_gaps_closes_a_gap_too_narrow_by_hand():
+    # A wall along y = 0 ending at x = 0.9, the arena's side at x = 1.0: boxes 1 cm thick
+    # lie 0.09 m apart, the gap runs from the wall's end to its foot on the side.
+    side, wall = [1.0, -1.0, 1.0, 1.0], [0.0, 0.0, 0.9, 0.0]
+    gaps = narrow_gaps(np.array([side, wall]), 0.01, 0.14)
+    assert gaps.shape == (1, 4)
+    assert sorted(map(tuple, gaps.reshape(2, 2).round(12))) == [(0.9, 0.0), (1.0, 0.0)]
+    assert len(narrow_gaps(np.array([side, wall]), 0.01, 0.08)) == 0  # wide enough
+    touching = [0.0, 0.0, 1.0, 0.0]  # reaches the side: no gap, nothing to close
+    assert len(narrow_gaps(np.array([side, touching]), 0.01, 0.14)) == 0
+
+
+def test_footprint_fields_do_not_reach_across_a_gap_the_body_cannot_pass():
+    # The wall ends 0.1 m from the arena's side at x = 1: the point passes, the body's
+    # footprint (2 x 0.07 m) does not. A cell above the gap, the robot below it, the
+    # segment between them past the wall's end.
+    w = world([[0.0, 0.05, 0.9, 0.05]])
+    above, below = np.array([0.9, 0.11]), np.array([0.95, -0.02])
+    robot = RobotConfig(shape="body", motion="dynamic")
+    body = PlaceCells.for_world(PlaceCellConfig(fields="footprint"), w, robot)
+    sight = PlaceCells.for_world(PlaceCellConfig(fields="line_of_sight"), w, robot)
+    point = PlaceCells.for_world(PlaceCellConfig(fields="footprint"), w, RobotConfig())
+    for cells in (body, sight, point):
+        assert len(cells) == len(sight)
+    i = int(np.argmin(np.linalg.norm(body.centres - above, axis=1)))
+    assert np.linalg.norm(body.centres[i] - below) < 0.16  # its disc reaches the robot
+    assert sight.fields_containing(below)[i] and point.fields_containing(below)[i]
+    assert not body.fields_containing(below)[i]
+    # away from the gap the footprint fields are the line-of-sight fields
+    for xy in ([-0.5, 0.3], [-0.5, -0.3], [0.5, -0.6]):
+        assert list(body.activations(xy)[0]) == list(sight.activations(xy)[0])
+
+
+def test_the_coverage_check_keeps_to_where_the_footprint_fits():
+    # Free space 5 cm deep behind a wall's end (only a point fits there), every field
+    # that contains it centred outside: uncovered for a point, not for a 7 cm footprint.
+    pocket = [[-0.3, 0.05, 0.25, 0.05]]
+    centres = [(x, 0.15) for x in np.arange(-0.3, 0.31, 0.1)]
+    arena = (-0.3, 0.3, 0.0, 0.2)
+    cells = PlaceCells(centres, [0.16] * len(centres), ALPHA, np.array(pocket), 0.01)
+    assert uncovered_spot(cells, world(pocket, arena)) is not None
+    assert uncovered_spot(cells, world(pocket, arena), clearance=0.07) is None

@@ -69,11 +69,14 @@ class PlaceCellConfig:
         "grid over 2.2 m x 3.0 m, 0.1158 m x 0.1111 m", min=0.0)
     radius: float = param(0.16, "uniform grid: field radius of every cell (m)", min=0.0)
     alpha: float = param(0.001, "unnormalised activation at the field border", min=0.0, max=1.0)
-    fields: Literal["disc", "line_of_sight"] = param(
+    fields: Literal["disc", "line_of_sight", "footprint"] = param(
         "disc", "'disc': a field covers its whole disc, through walls too (the paper); "
         "'line_of_sight': a cell is silent wherever a wall of the map stands between its "
         "centre and the robot, so no value or preference reaches through a wall (a cell "
-        "centred inside a wall is never active)")
+        "centred inside a wall is never active); 'footprint': line of sight that also sees "
+        "every gap narrower than the body's footprint (2 x (body_radius + side_margin)), "
+        "between two walls or a wall and the arena's side, as a wall across it, so no "
+        "field reaches across a gap the body cannot pass (for the point robot, 'line_of_sight')")
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ largest radius, so that a lookup reads 3 x 3 bins instead of every cell.
 Line-of-sight fields (``place_cells.fields = "line_of_sight"``, docs/model.md section
 2): P'_i = 0 also where a wall box meets the segment from c_i to x, so no field reaches
 through a wall; each cell keeps the list of walls that come within its radius.
+Footprint fields (``"footprint"``) see the gaps too narrow for the body as walls.
 """
 
 from __future__ import annotations
@@ -28,9 +29,9 @@ import numba
 import numpy as np
 from scipy.spatial import QhullError, Voronoi, cKDTree
 
-from pcnav.config import PlaceCellConfig
+from pcnav.config import PlaceCellConfig, RobotConfig, footprint_of
 from pcnav.errors import PcnavError
-from pcnav.geometry import wall_distances
+from pcnav.geometry import narrow_gaps, wall_distances
 
 
 class PlaceCellError(PcnavError):
@@ -170,9 +171,9 @@ class PlaceCells:
                     base_dir: Path | None = None, walls: np.ndarray | None = None,
                     wall_thickness: float = 0.0) -> PlaceCells:
         """``cfg.layout == 'uniform'``: the grid; otherwise a CSV path, relative to base_dir.
-        walls, wall_thickness: the walls line-of-sight fields do not see through (used
-        only when ``cfg.fields == 'line_of_sight'``)."""
-        if cfg.fields != "line_of_sight":
+        walls, wall_thickness: the walls line-of-sight fields do not see through (unused
+        for ``cfg.fields == 'disc'``)."""
+        if cfg.fields == "disc":
             walls = None
         if cfg.layout == "uniform":
             return cls.uniform(cfg, arena, walls, wall_thickness)
@@ -182,25 +183,36 @@ class PlaceCells:
         return cls.from_csv(path, cfg.alpha, walls, wall_thickness)
 
     @classmethod
-    def for_world(cls, cfg: PlaceCellConfig, world) -> PlaceCells:
+    def for_world(cls, cfg: PlaceCellConfig, world, robot: RobotConfig | None = None
+                  ) -> PlaceCells:
         """The layout a world runs with: the config's, except that a world naming its own
         layout (``world.place_cells``, a CSV path) uses that one when the config asks for
         the uniform grid. A CSV path of the config is relative to the world's file.
 
         Line-of-sight fields do not see through the walls of the robot's map (its
         interior walls; the arena's sides, on which the grid's outer cells are centred,
-        bound every position anyway).
+        bound every position anyway). Footprint fields do not see through those walls
+        nor across a gap narrower than the footprint of ``robot`` (None: RobotConfig()),
+        between two walls of the map or a wall and the arena's side: each such gap is
+        closed by a wall across it (:func:`pcnav.geometry.narrow_gaps`); for the point
+        robot they are line-of-sight fields.
 
         world: anything with ``arena``, ``place_cells`` and ``source`` (and for
-        line-of-sight fields ``map_walls()`` and ``wall_thickness``), as
-        :class:`pcnav.sim.world.World`.
+        line-of-sight fields ``map_walls()``, ``map_segments()`` and ``wall_thickness``),
+        as :class:`pcnav.sim.world.World`.
         """
         if cfg.layout == "uniform" and world.place_cells:
             cfg = dataclasses.replace(cfg, layout=world.place_cells)
         base_dir = Path(world.source).parent if world.source else None
-        if cfg.fields != "line_of_sight":
+        if cfg.fields == "disc":
             return cls.from_config(cfg, world.arena, base_dir=base_dir)
-        return cls.from_config(cfg, world.arena, base_dir=base_dir, walls=world.map_walls(),
+        walls = world.map_walls()
+        robot = robot or RobotConfig()
+        if cfg.fields == "footprint" and robot.shape == "body":
+            gaps = narrow_gaps(world.map_segments(), world.wall_thickness,
+                               2 * footprint_of(robot).radius)
+            walls = np.vstack([walls, gaps])
+        return cls.from_config(cfg, world.arena, base_dir=base_dir, walls=walls,
                                wall_thickness=world.wall_thickness)
 
     # -------------------------------------------------------------- activations
@@ -220,6 +232,7 @@ class PlaceCells:
         (centre x, y, unit direction x, y, half length, half thickness) in m."""
         self.line_of_sight = walls is not None
         walls = np.zeros((0, 4)) if walls is None else np.asarray(walls, float).reshape(-1, 4)
+        self.walls, self.wall_thickness = walls, thickness
         d = walls[:, 2:] - walls[:, :2]
         length = np.linalg.norm(d, axis=1)
         u = np.where(length[:, None] > 0, d / np.maximum(length, 1e-300)[:, None], [1.0, 0.0])
@@ -331,14 +344,18 @@ def cells_see(wall_ptr, wall_index, boxes, centres, idx, x, y) -> np.ndarray:
     return seen
 
 
-def uncovered_spot(cells: PlaceCells, world) -> tuple[np.ndarray, float] | None:
+def uncovered_spot(cells: PlaceCells, world, clearance: float = 0.0
+                   ) -> tuple[np.ndarray, float] | None:
     """The free point of ``world`` farthest outside every field, and how far outside the
     nearest field's border it lies (m, >= 0: activations there are alpha at most), or
     None where every free point lies inside some field (d < r). With line-of-sight
     fields, a point inside fields that all lie behind walls counts as uncovered, 0 m
     outside (when no point lies farther out).
 
-    Free: inside the arena and outside every wall box. Looked for on a COVERAGE_GRID
+    Free: inside the arena, farther than ``clearance`` (m) from every wall box (for
+    footprint fields the footprint's radius: the action mask keeps the body's centre that
+    far from the walls) and outside the boxes the fields do not see through (the walls
+    across narrow gaps included). Looked for on a COVERAGE_GRID
     grid and at the corners of the centres' Voronoi diagram. world: anything with
     ``arena``, ``segments()``, ``map_walls()`` and ``wall_thickness``, as
     :class:`pcnav.sim.world.World`.
@@ -366,7 +383,8 @@ def uncovered_spot(cells: PlaceCells, world) -> tuple[np.ndarray, float] | None:
     # Fields beyond the 16 nearest may reach a point all those miss: ask them all.
     reach = [not cells.fields_containing(p).any() for p in points]
     points, outside = points[reach], outside[reach]
-    free = wall_distances(points, world.segments(), world.wall_thickness) > 0.0
+    free = ((wall_distances(points, world.segments(), world.wall_thickness) > clearance)
+            & (wall_distances(points, cells.walls, cells.wall_thickness) > 0.0))
     if not free.any():
         return None
     k = int(np.argmax(np.where(free, outside, -np.inf)))

@@ -134,7 +134,7 @@ class MazeNavEnv(gym.Env):
 
     def _place_cells(self, world: World) -> PlaceCells:
         """The config's layout; a world that names its own layout uses that (as pcnav run)."""
-        return PlaceCells.for_world(self.cfg.place_cells, world)
+        return PlaceCells.for_world(self.cfg.place_cells, world, self.cfg.robot)
 
     def _switch_world(self, path: str | Path) -> None:
         key = str(path)

@@ -92,7 +92,8 @@ class Session:
 
     def cells(self, path: str) -> PlaceCells:
         if path not in self._cells:
-            self._cells[path] = PlaceCells.for_world(self.cfg.place_cells, self.world(path))
+            self._cells[path] = PlaceCells.for_world(self.cfg.place_cells, self.world(path),
+                                                      self.cfg.robot)
         return self._cells[path]
 
     def optimal_paths(self, path: str) -> list[np.ndarray]:

@@ -86,7 +86,7 @@ def heading_deg(v: np.ndarray) -> float:
 def run_detours(cfg: Config, world: World, cells: PlaceCells | None = None) -> list[DetourResult]:
     """Walk each scripted path with a fresh path matrix and check the property (cells:
     the world's place cells, :meth:`PlaceCells.for_world` unless given)."""
-    cells = cells or PlaceCells.for_world(cfg.place_cells, world)
+    cells = cells or PlaceCells.for_world(cfg.place_cells, world, cfg.robot)
     return [measure_path(name, waypoints, detour, cells, world, cfg)
             for name, (waypoints, detour) in scripted_paths(world, cfg).items()]
 
@@ -157,7 +157,7 @@ def run_detours_experiment(cfg: Config, out: Path) -> list[DetourResult]:
     if not 1 <= cfg.detours.start <= len(world.starts):
         raise ConfigError(f"detours.start: {world.name} has starts 1-{len(world.starts)}, "
                           f"not {cfg.detours.start}")
-    cells = PlaceCells.for_world(cfg.place_cells, world)
+    cells = PlaceCells.for_world(cfg.place_cells, world, cfg.robot)
     with output_folder(out):
         (out / "figures").mkdir(exist_ok=True)
         write_run_config(cfg, out)
