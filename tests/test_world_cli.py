@@ -78,6 +78,20 @@ def test_plot_world_composes_on_given_axes():
     assert (f2, a2) == (fig, ax) and a2.get_xlim()[0] < -1.1
 
 
+def test_plot_world_draws_the_gaps_too_narrow_for_the_body():
+    from matplotlib.figure import Figure
+
+    from pcnav.report.plots import plot_world
+    from pcnav.sim.world import load_world
+
+    w = load_world(Path(__file__).resolve().parents[1] / "worlds/M000.toml")
+    gaps = [[0.9, 0.0, 1.1, 0.0], [-1.1, 0.5, -1.0, 0.5]]
+    _, ax = plot_world(w, ax=Figure().add_subplot(), gaps=gaps)
+    drawn = [line for line in ax.get_lines() if line.get_color() == "tab:gray"]
+    assert [list(line.get_xdata()) for line in drawn] == [[0.9, 1.1], [-1.1, -1.0]]
+    assert [line.get_label() for line in drawn][0] == "gap too narrow for the body"
+
+
 @pytest.mark.parametrize("maze", ["M000", "M104", "M204"])
 def test_check_reads_the_authors_xml_as_the_same_worlds_toml(tmp_path, maze, capsys):
     toml = Path(__file__).resolve().parents[1] / f"worlds/{maze}.toml"

@@ -18,7 +18,8 @@
   authors' XML) and print, per start, the minimum number of actions to the goal
   and the Euclidean shortest-path length (a lower bound).
 - ``plot FILE --out PNG [--robot ...] [--cells]``: walls, starts, goal, the optimal
-  path from every start and, with ``--cells``, the place-cell centres (the paper's Fig. 5).
+  path from every start and, with ``--cells``, the place-cell centres (the paper's Fig. 5);
+  for the body, the gaps too narrow for it (that footprint fields see as walls).
 
 Both use the paper's point robot by default, the robot of Table I (experiments/table1.toml),
 so their minimum actions are the ``optimal_actions`` of its episodes.csv; ``--robot body``
@@ -267,7 +268,12 @@ def plot(args: argparse.Namespace) -> int:
         from pcnav.core.place_cells import PlaceCells
 
         cells = PlaceCells.for_world(PlaceCellConfig(), world).centres
-    fig, ax = plot_world(world, paths=paths, cells=cells)
+    gaps = None
+    if args.robot == "body":
+        from pcnav.geometry import narrow_gaps
+
+        gaps = narrow_gaps(world.map_segments(), world.wall_thickness, 2 * footprint.radius)
+    fig, ax = plot_world(world, paths=paths, cells=cells, gaps=gaps)
     ax.set_title(f"{world.name}: optimal paths ({args.robot} robot)")
     save_figure(fig, out, dpi=dpi, fmt=fmt)
     print(f"{out}: {world.name}, {args.robot} robot, minimum actions "

@@ -46,10 +46,13 @@ def label_log_ratio_axis(axis) -> None:
 
 def plot_world(world, *, fig: Figure | None = None, ax: Any = None,
                paths: list[np.ndarray] | None = None,
-               cells: np.ndarray | None = None) -> tuple[Figure, Any]:
+               cells: np.ndarray | None = None,
+               gaps: np.ndarray | None = None) -> tuple[Figure, Any]:
     """Draw a world: arena, wall boxes, starts (numbered), goal region, and optionally
-    ``paths`` (list of (K, 2) positions, one per start, m) and place-cell ``cells``
-    ((N, 2) centres, or (N, 3) x, y, r to draw the fields too). Returns (fig, ax)."""
+    ``paths`` (list of (K, 2) positions, one per start, m), place-cell ``cells``
+    ((N, 2) centres, or (N, 3) x, y, r to draw the fields too) and ``gaps`` ((G, 4)
+    segments across the gaps too narrow for the body, :func:`pcnav.geometry.narrow_gaps`).
+    Returns (fig, ax)."""
     from pcnav.geometry import wall_edges
 
     fig, ax = new_axes(fig, ax)
@@ -67,6 +70,9 @@ def plot_world(world, *, fig: Figure | None = None, ax: Any = None,
         corners = boxes[:, k, :2]  # the four corners in order round the box
         ax.add_patch(Polygon(corners, closed=True, facecolor="black", edgecolor="black",
                              linewidth=1.5 if k >= 4 else 2.0, zorder=3))
+    for k, (ax_, ay, bx, by) in enumerate(np.asarray(gaps if gaps is not None else [])):
+        ax.plot([ax_, bx], [ay, by], linestyle=(0, (1.5, 1)), color="tab:gray", linewidth=2.5,
+                zorder=3, label=None if k else "gap too narrow for the body")
     ax.add_patch(Circle(tuple(world.goal), world.goal_radius, color="gold", alpha=0.6,
                         zorder=2, label="goal region"))
     ax.plot(*world.goal, "*", color="darkgoldenrod", markersize=12, zorder=5)
