@@ -61,3 +61,25 @@ def test_a_stored_trial_keeps_its_walk_and_reruns_draw_for_draw(tmp_path):
         stored = store.load_trial("tiny", 1000, 0)
     assert stored.snapshot["exploration"].tolist() == [first.exploration[k] for k in EXPLORATION]
     assert [e.actions for e in stored.episodes] == records[0]
+
+
+def test_the_walk_can_wait_in_proportion_to_the_place_cells(tmp_path):
+    from pcnav.config import ProtocolConfig, world_patience
+
+    fixed, scaled = ProtocolConfig(explore_patience=3000), ProtocolConfig(
+        explore_patience=3000, explore_scale="place_cells")
+    assert world_patience(fixed, 2145) == 3000 == world_patience(scaled, 560)
+    assert world_patience(scaled, 2145) == 11491  # 3000 x 2145 / 560 = 11,491.07
+    assert world_patience(scaled, 1050) == 5625  # 5,625 exactly
+    config = write_tiny_experiment(tmp_path)
+    cfg = load_config(config, ["protocol.explore_patience=200",
+                               "protocol.explore_scale='place_cells'"])
+    run = TrialRun(Session(cfg), cfg.protocol.worlds[0], 1000, 0)
+    patience = world_patience(cfg.protocol, len(run.cells))
+    assert patience != 200
+    run.explore()
+    alone = tiny_run(tmp_path / "alone", 0)
+    record = run_episode(alone.sim, alone.cells, alone.learner, alone.path_matrix, alone.world,
+                         alone.world.starts[0], 100 * len(alone.cells),
+                         explore_rng(run.seed_seq), patience=patience)
+    assert run.exploration["actions"] == record["actions"]

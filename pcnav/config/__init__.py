@@ -40,6 +40,7 @@ from pcnav.config.rules import (
     episode_cap,
     footprint_of,
     world_budget,
+    world_patience,
 )
 from pcnav.config.schema import (
     PAPER_PLACE_CELLS,
@@ -64,4 +65,4 @@ __all__ = ["PAPER_PLACE_CELLS", "RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECT
            "WorldConfig", "broken_rules", "cap_text", "check_robot", "check_rules", "config_file",
            "episode_cap", "footprint_of", "from_dict", "load_config", "param", "parse_override",
            "register_rules", "scanner_mount", "section_from_dict", "study_section",
-           "urdf_dimensions", "urdf_path", "world_budget", "world_file"]
+           "urdf_dimensions", "urdf_path", "world_budget", "world_file", "world_patience"]

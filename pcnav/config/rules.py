@@ -82,6 +82,16 @@ def world_budget(protocol: ProtocolConfig, budget: int, cells: int) -> int:
     return (2 * int(budget) * int(cells) + PAPER_PLACE_CELLS) // (2 * PAPER_PLACE_CELLS)
 
 
+def world_patience(protocol: ProtocolConfig, cells: int) -> int:
+    """The actions a world's exploration walk of ``cells`` place cells waits for a new
+    cell: protocol.explore_patience itself (protocol.explore_scale = 'fixed'), or
+    explore_patience x cells / 560 rounded as :func:`world_budget` rounds ('place_cells')."""
+    if protocol.explore_scale == "fixed":
+        return protocol.explore_patience
+    return (2 * protocol.explore_patience * int(cells) + PAPER_PLACE_CELLS) // (
+        2 * PAPER_PLACE_CELLS)
+
+
 def cap_text(protocol: ProtocolConfig) -> str:
     """The cap in words: '4000' or 'max(4000, 75 x the start's optimum)'."""
     if protocol.cap_per_optimum <= 0.0:

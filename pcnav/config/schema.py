@@ -309,6 +309,12 @@ class ProtocolConfig:
         "walks from start 1 with no goal, learning only its path matrix (and experience "
         "buffer): the exploration walk, which ends once K actions pass in which no place "
         "cell fires for the first time, or after 100 actions per place cell", min=0)
+    explore_scale: Literal["fixed", "place_cells"] = param(
+        "fixed", "'fixed': the exploration walk waits explore_patience actions for a new "
+        "place cell on every world; 'place_cells': explore_patience is what the paper's 560 "
+        "place cells get, and a world's walk waits explore_patience x its place cells / 560, "
+        "rounded (11,491 for 3000 on a 4.4 m x 6.0 m arena of 2,145 cells), so that it "
+        "finds the doors of a large world's rooms as of a small one's")
     seed: int = param(0, "experiment seed; each trial's seed derives from it", min=0)
 
 

@@ -17,7 +17,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from pcnav.config import Config, episode_cap, footprint_of, world_budget
+from pcnav.config import Config, episode_cap, footprint_of, world_budget, world_patience
 from pcnav.core.actor_critic import ActorCritic, Familiarity
 from pcnav.core.experience import ExperienceBuffer
 from pcnav.core.online import CompiledStep, ReferenceStep
@@ -221,7 +221,7 @@ class TrialRun:
         from start 1, the goal ignored, with its own random stream; V and Q stay 0 (no
         reward yet), the path matrix and experience buffer learn. ``exploration`` then
         holds its actions, the place cells that fired and its wall contacts."""
-        patience = self.cfg.protocol.explore_patience
+        patience = world_patience(self.cfg.protocol, len(self.cells))
         if self.explored or patience == 0:
             self.explored = True
             return
