@@ -230,8 +230,7 @@ def narrow_gaps(walls: np.ndarray, thickness: float, width: float) -> np.ndarray
                   (_closest_points(b[:, :2], a), b[:, :2]),
                   (_closest_points(b[:, 2:], a), b[:, 2:])]
     lengths = np.array([np.linalg.norm(p - q, axis=1) for p, q in candidates])  # (4, G)
-    best = lengths.argmin(axis=0) if len(i) else np.zeros(0, dtype=int)
-    rows = np.arange(len(i))
+    best, rows = lengths.argmin(axis=0), np.arange(len(i))
     p = np.stack([c[0] for c in candidates])[best, rows]
     q = np.stack([c[1] for c in candidates])[best, rows]
     return np.hstack([p, q]).reshape(-1, 4)

@@ -80,7 +80,8 @@ class PlaceCells:
     centres: (N, 2) metres; radii: (N,) metres, > 0; alpha: activation at the
     field border, 0 < alpha <= 1. walls: None (disc fields), or (K, 4) wall segments
     (m), each a box ``wall_thickness`` wide, that fields do not see through
-    (line-of-sight fields). Treat instances as immutable.
+    (line-of-sight fields), kept as ``walls`` and ``wall_thickness`` ((0, 4) for disc
+    fields). Treat instances as immutable.
     """
 
     def __init__(self, centres: np.ndarray, radii: np.ndarray, alpha: float,
