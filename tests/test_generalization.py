@@ -77,6 +77,10 @@ def test_the_figure_draws_every_rule_per_class():
     heights = sorted(round(p.get_height(), 6) for p in right.patches)
     assert heights == [0.0, 0.0, 0.0, 20.0, 20.0, 20.0]  # RB = 0 is not drawn
     assert left.get_yscale() == "log"
+    assert not right.texts  # some episodes capped: the bars say it
+    none = [dict(r, capped_share=0.0) for r in rows]
+    assert [t.get_text() for t in plot_generalization(none)[1][1].texts] == [
+        "no episode 2-4 capped"]
 
 
 def test_a_structured_suite_is_grouped_by_kind_and_arena(tmp_path):

@@ -197,6 +197,9 @@ def plot_generalization(rows: list[dict], fig=None, axes=None):
     axes[0].set_yscale("log")
     label_log_ratio_axis(axes[0].yaxis)
     axes[1].set_ylim(0, max([1.0] + [100 * r["capped_share"] * 1.15 for r in replayed]))
+    if replayed and not any(r["capped_share"] for r in replayed):  # say so, not an empty panel
+        axes[1].text(0.5, 0.5, "no episode 2-4 capped", transform=axes[1].transAxes,
+                     ha="center", va="center", color="0.35")
     axes[0].axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
     axes[0].set_ylabel("extra step ratio, episodes 2-4\n(median and IQR, log axis)")
     axes[1].set_ylabel("episodes 2-4 capped (%)")
