@@ -126,7 +126,7 @@ def test_footprint_fields_do_not_reach_across_a_gap_the_body_cannot_pass():
 
 
 def test_the_coverage_check_keeps_to_where_the_footprint_fits():
-    # Free space 5 cm deep behind a wall's end (only a point fits there), every field
+    # Free space 5 cm deep between a wall and the arena's side (only a point fits), every field
     # that contains it centred outside: uncovered for a point, not for a 7 cm footprint.
     pocket = [[-0.3, 0.05, 0.25, 0.05]]
     centres = [(x, 0.15) for x in np.arange(-0.3, 0.31, 0.1)]
