@@ -8,7 +8,9 @@ same run, each the best of R: ``online_actions_per_s`` (the compiled learner ste
 target >= 20,000), ``reference_online_actions_per_s`` (the numpy step, the baseline)
 and ``mask_move_actions_per_s`` (mask + move + pose with no learning: the ceiling);
 ``line_of_sight_online_actions_per_s`` is the compiled step with line-of-sight fields
-(``place_cells.fields``), and ``line_of_sight_cost`` the disc step's rate over it.
+(``place_cells.fields``), and ``line_of_sight_cost`` the disc step's rate over it;
+``footprint_cost`` is the body robot's (kinematic) line-of-sight step's rate over its
+footprint-fields step's, whose walls include the gaps too narrow for the body.
 Time is the process's CPU time, as in benchmarks/sim.py.
 """
 
@@ -32,7 +34,7 @@ from pcnav.sim.worldgen import generate_world
 def online_actions_per_second(world, cfg: Config, n: int, compiled: bool,
                               cells: PlaceCells | None = None) -> tuple[float, dict]:
     """Actions/s of n online actions with learning, and what they learned (for replay)."""
-    cells = cells or PlaceCells.for_world(cfg.place_cells, world)
+    cells = cells or PlaceCells.for_world(cfg.place_cells, world, cfg.robot)
     learner = ActorCritic(len(cells), cfg.learning)
     path_matrix = new_path_matrix(cells, world, cfg)
     rng = np.random.default_rng(0)
@@ -66,12 +68,18 @@ def mask_move_actions_per_second(world, cfg: Config, n: int) -> float:
 
 def online_figures(world, cfg: Config, actions: int, repeats: int) -> dict:
     """The three figures (best of ``repeats``, interleaved) and their ratios."""
-    rates = {"online": [], "reference_online": [], "mask_move": [], "line_of_sight_online": []}
+    rates = {"online": [], "reference_online": [], "mask_move": [], "line_of_sight_online": [],
+             "body_line_of_sight_online": [], "body_footprint_online": []}
     sight = cfg.replace("place_cells", fields="line_of_sight")
+    body = sight.replace("robot", shape="body")
     for _ in range(repeats):
         rates["online"].append(online_actions_per_second(world, cfg, actions, True)[0])
         rates["line_of_sight_online"].append(
             online_actions_per_second(world, sight, actions, True)[0])
+        rates["body_line_of_sight_online"].append(
+            online_actions_per_second(world, body, actions, True)[0])
+        rates["body_footprint_online"].append(online_actions_per_second(
+            world, body.replace("place_cells", fields="footprint"), actions, True)[0])
         rates["reference_online"].append(
             online_actions_per_second(world, cfg, actions, False)[0])
         rates["mask_move"].append(mask_move_actions_per_second(world, cfg, actions))
@@ -82,6 +90,8 @@ def online_figures(world, cfg: Config, actions: int, repeats: int) -> dict:
                                      / best["mask_move_actions_per_s"])
     best["line_of_sight_cost"] = (best["online_actions_per_s"]
                                   / best["line_of_sight_online_actions_per_s"])
+    best["footprint_cost"] = (best["body_line_of_sight_online_actions_per_s"]
+                              / best["body_footprint_online_actions_per_s"])
     return best
 
 
