@@ -39,6 +39,7 @@ from pcnav.config.rules import (
     check_robot,
     episode_cap,
     footprint_of,
+    footprint_sight,
     world_budget,
     world_patience,
 )
@@ -63,6 +64,7 @@ __all__ = ["PAPER_PLACE_CELLS", "RULES", "STEP_SLACK", "STRATEGIES", "STUDY_SECT
            "DetoursConfig", "LearningConfig", "PlaceCellConfig", "ProtocolConfig", "ReplayConfig",
            "ReplayStrategy", "RobotConfig", "ScanMatchConfig", "ScannerConfig", "Strategy",
            "WorldConfig", "broken_rules", "cap_text", "check_robot", "check_rules", "config_file",
-           "episode_cap", "footprint_of", "from_dict", "load_config", "param", "parse_override",
-           "register_rules", "scanner_mount", "section_from_dict", "study_section",
-           "urdf_dimensions", "urdf_path", "world_budget", "world_file", "world_patience"]
+           "episode_cap", "footprint_of", "footprint_sight", "from_dict", "load_config", "param",
+           "parse_override", "register_rules", "scanner_mount", "section_from_dict",
+           "study_section", "urdf_dimensions", "urdf_path", "world_budget", "world_file",
+           "world_patience"]

@@ -22,6 +22,7 @@ from pcnav.config.loading import RULES, Config, register_rules
 from pcnav.config.schema import (
     PAPER_PLACE_CELLS,
     STEP_SLACK,
+    PlaceCellConfig,
     ProtocolConfig,
     RobotConfig,
     ScanMatchConfig,
@@ -62,6 +63,15 @@ def footprint_of(robot: RobotConfig) -> Footprint:
         return Footprint(radius=0.0, clearance=robot.margin, rays=1)
     return Footprint(radius=robot.body_radius + robot.side_margin,
                      clearance=robot.body_radius + robot.margin, rays=robot.footprint_rays)
+
+
+def footprint_sight(place_cells: PlaceCellConfig, robot: RobotConfig) -> float:
+    """The footprint radius (m) that footprint fields close gaps for (a gap narrower than
+    twice it): the body's, with place_cells.fields = 'footprint'; 0 otherwise (the point
+    robot's footprint fields are line-of-sight fields)."""
+    if place_cells.fields == "footprint" and robot.shape == "body":
+        return footprint_of(robot).radius
+    return 0.0
 
 
 def episode_cap(protocol: ProtocolConfig, optimum: int) -> int:

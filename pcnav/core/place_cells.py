@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from scipy.spatial import QhullError, Voronoi, cKDTree
 
-from pcnav.config import PlaceCellConfig, RobotConfig, footprint_of
+from pcnav.config import PlaceCellConfig, RobotConfig, footprint_sight
 from pcnav.errors import PcnavError
 from pcnav.geometry import narrow_gaps, wall_distances
 
@@ -208,11 +208,10 @@ class PlaceCells:
         if cfg.fields == "disc":
             return cls.from_config(cfg, world.arena, base_dir=base_dir)
         walls = world.map_walls()
-        robot = robot or RobotConfig()
-        if cfg.fields == "footprint" and robot.shape == "body":
-            gaps = narrow_gaps(world.map_segments(), world.wall_thickness,
-                               2 * footprint_of(robot).radius)
-            walls = np.vstack([walls, gaps])
+        radius = footprint_sight(cfg, robot or RobotConfig())
+        if radius > 0:
+            walls = np.vstack([walls, narrow_gaps(world.map_segments(), world.wall_thickness,
+                                                  2 * radius)])
         return cls.from_config(cfg, world.arena, base_dir=base_dir, walls=walls,
                                wall_thickness=world.wall_thickness)
 

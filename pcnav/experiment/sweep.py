@@ -25,7 +25,7 @@ from typing import IO, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pcnav.config import PAPER_PLACE_CELLS, Config, cap_text, footprint_of, world_file
+from pcnav.config import PAPER_PLACE_CELLS, Config, cap_text, footprint_sight, world_file
 from pcnav.config.rules import INT64_MAX
 from pcnav.core.place_cells import uncovered_spot, uniform_shape
 from pcnav.errors import ConfigError, critical_section
@@ -160,8 +160,7 @@ def _check_cells(cfg: Config, world: Any, source: str, cells: Any) -> None:
         raise ConfigError(f"{where}: {len(cells):,} place cells make {pairs:,} pairs of cells "
                           f"within reach of each other, more than a path matrix holds "
                           f"({MAX_CELL_PAIRS:,})")
-    body = cfg.place_cells.fields == "footprint" and cfg.robot.shape == "body"
-    spot = uncovered_spot(cells, world, footprint_of(cfg.robot).radius if body else 0.0)
+    spot = uncovered_spot(cells, world, footprint_sight(cfg.place_cells, cfg.robot))
     if spot is not None:
         (x, y), depth = spot
         grid = "" if layout != "uniform" else (
