@@ -89,7 +89,13 @@ def world_budget(protocol: ProtocolConfig, budget: int, cells: int) -> int:
     to the nearest whole event, halves up ('place_cells'; exact in integers)."""
     if protocol.budget_scale == "fixed":
         return int(budget)
-    return (2 * int(budget) * int(cells) + PAPER_PLACE_CELLS) // (2 * PAPER_PLACE_CELLS)
+    return _per_paper_cells(budget, cells)
+
+
+def _per_paper_cells(value: int, cells: int) -> int:
+    """value x cells / 560, rounded to the nearest whole number, halves up (exact in
+    integers): what ``cells`` place cells get of what the paper's 560 get."""
+    return (2 * int(value) * int(cells) + PAPER_PLACE_CELLS) // (2 * PAPER_PLACE_CELLS)
 
 
 def world_patience(protocol: ProtocolConfig, cells: int) -> int:
@@ -98,8 +104,7 @@ def world_patience(protocol: ProtocolConfig, cells: int) -> int:
     explore_patience x cells / 560 rounded as :func:`world_budget` rounds ('place_cells')."""
     if protocol.explore_scale == "fixed":
         return protocol.explore_patience
-    return (2 * protocol.explore_patience * int(cells) + PAPER_PLACE_CELLS) // (
-        2 * PAPER_PLACE_CELLS)
+    return _per_paper_cells(protocol.explore_patience, cells)
 
 
 def cap_text(protocol: ProtocolConfig) -> str:
